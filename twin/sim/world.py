@@ -267,8 +267,10 @@ class World:
         # A pair no joint moves (e.g. two links on the base) keeps its distance: never re-asked.
         self._reach = np.array([max(self._pair_reach(p, levers), 1e-12) for p in self._pairs])
 
-    def _add_body(self, name: str, shape: int, visual: int, base_T_body: np.ndarray) -> int:
-        pos, orn = _pose(np.asarray(base_T_body, dtype=float))
+    def _add_body(self, name: str, shape: int, visual: int,
+                  pose: tuple[list[float], list[float]]) -> int:
+        """A static body of `shape` at `pose` (`_pose` of its base_T_body)."""
+        pos, orn = pose
         body = pb.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape,
                                   baseVisualShapeIndex=visual, basePosition=pos,
                                   baseOrientation=orn, physicsClientId=self.client)
@@ -290,7 +292,9 @@ class World:
             visual = pb.createVisualShape(pb.GEOM_MESH, vertices=vertices.tolist(),
                                           indices=faces.ravel().tolist(),
                                           rgbaColor=[0.8, 0.7, 0.5, 1.0], physicsClientId=cid)
-        part = self._add_body(PART, shape, visual, self.cell.base_T_part)
+        # Every helper body shares the part's pose: converted to PyBullet's once, not per tile.
+        self._part_pose = _pose(np.asarray(self.cell.base_T_part, dtype=float))
+        part = self._add_body(PART, shape, visual, self._part_pose)
         # Clearance queries do not use `part`: a concave mesh query tests every triangle in the
         # link's bounding box (tens of ms on a fine mesh) and is only reliable within a small
         # search distance. They use a hierarchy instead: the part's bounding box (an exact,
@@ -337,7 +341,7 @@ class World:
                                        physicsClientId=self.client)
 
     def _add_helper(self, shape: int) -> int:
-        body = self._add_body(PART, shape, -1, self.cell.base_T_part)
+        body = self._add_body(PART, shape, -1, self._part_pose)
         pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self.client)
         return body
 
@@ -349,7 +353,7 @@ class World:
         if self.gui:
             visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half,
                                           rgbaColor=[0.45, 0.45, 0.5, 1.0], physicsClientId=cid)
-        return self._add_body(name, shape, visual, base_T_box)
+        return self._add_body(name, shape, visual, _pose(np.asarray(base_T_box, dtype=float)))
 
     def _self_collision_pairs(self, parents: dict[int, int], fixed: set[int]
                               ) -> tuple[list[tuple[int, int]], list[tuple[str, str]]]:
