@@ -134,17 +134,18 @@ class CurveSampler(Sampler, ABC):
 
     def sample(self, surface: Surface, scanner: ScannerSpec,
                rng: np.random.Generator) -> tuple[Section, ...]:
+        from .parallel import fork_map
         from .parts.surface import SWEEP_AXIS
+
+        def section(x: float) -> Section:
+            curve = surface.section(x)
+            t = self.place(curve, self.points, "section")
+            return Section(origin=[x, 0.0, 0.0], normal=SWEEP_AXIS, points=curve.points(t),
+                           normals=curve.normals(t))
 
         spine = surface.spine()
         xs = spine.points(self.place(spine, self.sections, "sweep"))[:, 0]
-        sections = []
-        for x in xs:
-            curve = surface.section(float(x))
-            t = self.place(curve, self.points, "section")
-            sections.append(Section(origin=[x, 0.0, 0.0], normal=SWEEP_AXIS,
-                                    points=curve.points(t), normals=curve.normals(t)))
-        return tuple(sections)
+        return tuple(fork_map(section, xs.tolist()))
 
 
 @dataclass(frozen=True)

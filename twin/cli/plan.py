@@ -27,14 +27,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..parallel import command_workers, spread_over
     from ..pipeline.session import plan_part
 
+    workers = command_workers()
     out = check_out_dir(args.out)
-    result = plan_part(args.part, unit=args.unit, faces=args.faces, scanner=args.scanner,
-                       scanner_file=args.scanner_file,
-                       methods={"sampler": args.sampler, "planner": args.planner,
-                                "path": args.path},
-                       params=parse_sets(args.set), seed=args.seed)
+    with spread_over(workers):
+        result = plan_part(args.part, unit=args.unit, faces=args.faces, scanner=args.scanner,
+                           scanner_file=args.scanner_file,
+                           methods={"sampler": args.sampler, "planner": args.planner,
+                                    "path": args.path},
+                           params=parse_sets(args.set), seed=args.seed)
     write_plan(result.plan, out / "plan.json")
     atomic_write_json(out / "timings.json", result.timings)
     print(summary(result))

@@ -35,6 +35,7 @@ from scipy.linalg import solve_banded
 from scipy.spatial import cKDTree
 
 from ..model import Section
+from ..parallel import fork_rows
 from ..parts.surface import Surface
 
 DENSE = 1001
@@ -177,5 +178,6 @@ def reconstruction_error(surface: Surface, sections: Sequence[Section],
         grid = np.stack(rebuilt)  # (sections, ACROSS, 3)
         across = interpolate(xs, grid.reshape(len(xs), -1), x_mid, bc)
         points = across.reshape(len(x_mid) * ACROSS, 3)
-        out["surface_rmse_mm"], out["surface_max_mm"] = _stats(surface.distance(points))
+        out["surface_rmse_mm"], out["surface_max_mm"] = _stats(fork_rows(surface.distance,
+                                                                          points))
     return out

@@ -1,0 +1,129 @@
+"""Work spread over forked workers: the same results as the serial loop, errors and warnings
+brought back, and the planning stages that use it unchanged bit for bit."""
+
+from __future__ import annotations
+
+import os
+import signal
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from twin.evaluate.reconstruction import reconstruction_error
+from twin.parallel import fork_map, fork_rows, spread_over
+from twin.parts.builtin import load_builtin
+from twin.registry import default_host
+
+from helpers import run_twin
+
+
+@settings(max_examples=25, deadline=None)
+@given(items=st.lists(st.integers(-1000, 1000), max_size=12), workers=st.integers(1, 4))
+def test_fork_map_is_the_serial_loop_in_order(items, workers):
+    with spread_over(workers):
+        assert fork_map(lambda x: x * x - 3, items) == [x * x - 3 for x in items]
+
+
+def test_the_shares_run_in_that_many_processes_and_spread_no_further():
+    def where(_):
+        return os.getpid(), fork_map(lambda _: os.getpid(), range(3))
+
+    assert {pid for pid, _ in fork_map(where, range(6))} == {os.getpid()}  # off by default
+    with spread_over(3):
+        found = fork_map(where, range(6))
+    assert len({pid for pid, _ in found}) == 3
+    assert [pid for pid, _ in found][:2] == [os.getpid()] * 2  # the first share stays here
+    assert all(set(inner) == {pid} for pid, inner in found)  # a share's own map stays in it
+
+
+class Odd(ValueError):
+    pass
+
+
+def _fails_on_odd(x):
+    if x % 2:
+        raise Odd(f"item {x}")
+    return x
+
+
+def test_a_childs_exception_comes_back_with_its_type_and_traceback():
+    with spread_over(2), pytest.raises(Odd, match="item 3") as info:
+        fork_map(_fails_on_odd, [0, 2, 3, 4])
+    assert any("forked worker" in note for note in info.value.__notes__)
+
+
+def test_the_earliest_failing_share_wins_as_in_the_serial_loop():
+    with spread_over(2), pytest.raises(Odd, match="item 1"):
+        fork_map(_fails_on_odd, [1, 2, 3, 5])
+
+
+def test_a_child_killed_by_a_signal_is_reported():
+    def dies(x):
+        if x == 3:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return x
+
+    with spread_over(2), pytest.raises(RuntimeError, match="killed by signal 9"):
+        fork_map(dies, [0, 1, 2, 3])
+
+
+def test_an_unpicklable_result_is_reported():
+    with spread_over(2), pytest.raises(RuntimeError, match="cannot be sent back"):
+        fork_map(lambda x: (lambda: x), [0, 1])
+
+
+def test_a_childs_warnings_are_issued_here():
+    def warns(x):
+        warnings.warn(f"careful with {x}", UserWarning, stacklevel=1)
+        return x
+
+    with spread_over(2), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert fork_map(warns, [1, 2]) == [1, 2]
+    assert sorted(str(w.message) for w in caught) == ["careful with 1", "careful with 2"]
+
+
+def test_fork_rows_is_the_whole_call_bit_for_bit():
+    surface = load_builtin("freeform-500x250")
+    rng = np.random.default_rng(4)
+    lo, hi = surface.bounds
+    points = rng.uniform(lo, hi, (301, 3))
+    with spread_over(3):
+        spread = fork_rows(surface.distance, points)
+    assert spread.tobytes() == surface.distance(points).tobytes()
+
+
+@pytest.mark.parametrize("sampler", ["adaptive", "equal-arc"])
+def test_sampling_and_evaluation_are_unchanged_when_spread(sampler):
+    surface = load_builtin("door-panel")
+    component = default_host().create("samplers", sampler, {"sections": 5, "points": 31})
+    serial = component.sample(surface, None, np.random.default_rng(0))
+    with spread_over(2):
+        spread = component.sample(surface, None, np.random.default_rng(0))
+        spread_stats = reconstruction_error(surface, spread)
+    assert len(spread) == len(serial) == 5
+    for a, b in zip(serial, spread, strict=True):
+        assert a.points.tobytes() == b.points.tobytes()
+        assert a.normals.tobytes() == b.normals.tobytes()
+        assert a.origin.tobytes() == b.origin.tobytes()
+    assert spread_stats == reconstruction_error(surface, serial)
+
+
+def test_twin_plan_writes_the_same_plan_on_any_number_of_workers(tmp_path, default_plan_dir):
+    out = tmp_path / "one"
+    result = run_twin("plan", "--out", str(out), env={"TWIN_WORKERS": "1"})
+    assert result.returncode == 0, result.stderr
+    assert (out / "plan.json").read_bytes() == (default_plan_dir / "plan.json").read_bytes()
+
+
+@pytest.mark.parametrize("value", ["0", "two", "-1", "1.5"])
+def test_a_bad_worker_count_exits_2_before_any_work(tmp_path, value):
+    out = tmp_path / "out"
+    result = run_twin("plan", "--out", str(out), env={"TWIN_WORKERS": value})
+    assert result.returncode == 2
+    assert "TWIN_WORKERS must be a whole number" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()

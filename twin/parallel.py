@@ -1,0 +1,143 @@
+"""Independent pieces of one stage spread over the machine's cores, by forking.
+
+Planning is many small numpy calls (a section's sampling is thousands of them), so threads would
+wait on each other for the interpreter; forked children share the parent's loaded part and
+components for free and send back only their results. Off by default, so that a library caller,
+or a matrix that already runs one plan per core, gets no extra processes: a command opts in with
+`spread_over`. Results are the same as `[fn(x) for x in items]`, in order, bit for bit.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import traceback
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from contextvars import ContextVar
+from itertools import pairwise
+from typing import TypeVar
+
+import numpy as np
+
+from .errors import InputError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+_WORKERS: ContextVar[int] = ContextVar("twin_workers", default=1)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity mask where the system has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def command_workers() -> int:
+    """How many processes a command spreads its work over: $TWIN_WORKERS, else every usable
+    core (a shared machine may want fewer)."""
+    wanted = os.environ.get("TWIN_WORKERS", "").strip()
+    if not wanted:
+        return usable_cores()
+    if not (wanted.isdigit() and int(wanted) >= 1):
+        raise InputError(f"TWIN_WORKERS must be a whole number >= 1, got {wanted!r}; unset it "
+                         "to use every core")
+    return int(wanted)
+
+
+@contextmanager
+def spread_over(workers: int) -> Iterator[None]:
+    """Within the block, `fork_map` runs on up to `workers` processes (this one included)."""
+    token = _WORKERS.set(max(1, int(workers)))
+    try:
+        yield
+    finally:
+        _WORKERS.reset(token)
+
+
+def fork_map(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
+    """[fn(x) for x in items], in contiguous shares: the first here, the others in children.
+
+    An exception in any share is raised here once every child has ended, the earliest share's
+    first, as the serial loop would; a child's traceback comes as a note on it. Warnings a
+    child records are issued here. Where there is no fork (Windows) or one worker, the loop runs
+    here.
+    """
+    items = list(items)
+    n = min(_WORKERS.get(), len(items))
+    if n <= 1 or not hasattr(os, "fork"):
+        return [fn(x) for x in items]
+    bounds = [len(items) * k // n for k in range(n + 1)]
+    children: list[tuple[int, int]] = []
+    error: BaseException | None = None
+    results: list[R] = []
+    try:
+        for a, b in pairwise(bounds[1:]):
+            children.append(_fork(fn, items[a:b]))
+        with spread_over(1):  # a share spreads no further: every core already has one
+            results = [fn(x) for x in items[:bounds[1]]]
+    except BaseException as exc:  # raised once the children are reaped
+        error = exc
+    for pid, fd in children:
+        outcome = _collect(pid, fd)
+        if error is None and isinstance(outcome, BaseException):
+            error = outcome
+        elif error is None:
+            results.extend(outcome)
+    if error is not None:
+        raise error
+    return results
+
+
+def fork_rows(fn: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.ndarray:
+    """fn(rows) for an fn that treats each row alone (a row's result depends on no other row):
+    rows (m, ...) split into one block per worker, the blocks' results (m, ...) concatenated."""
+    n = min(_WORKERS.get(), len(rows))
+    if n <= 1 or not hasattr(os, "fork"):
+        return fn(rows)
+    return np.concatenate(fork_map(fn, np.array_split(rows, n)))
+
+
+def _fork(fn: Callable[[T], R], share: list[T]) -> tuple[int, int]:
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid:
+        os.close(write)
+        return pid, read
+    try:  # the child: never returns into the parent's code
+        os.close(read)
+        _WORKERS.set(1)  # as for the parent's own share
+        with warnings.catch_warnings(record=True) as caught:
+            try:
+                outcome: object = [fn(x) for x in share]
+            except BaseException as exc:
+                exc.add_note("raised in a forked worker:\n" + traceback.format_exc())
+                outcome = exc
+        held = [(w.message, w.category, w.filename, w.lineno) for w in caught]
+        try:
+            data = pickle.dumps((outcome, held))
+        except Exception as exc:  # an unpicklable result or exception: its text still travels
+            data = pickle.dumps((RuntimeError(f"a forked worker's outcome cannot be sent back: "
+                                              f"{type(exc).__name__}: {exc}"), held))
+        with os.fdopen(write, "wb") as pipe:
+            pipe.write(data)
+    finally:
+        os._exit(0)
+
+
+def _collect(pid: int, fd: int) -> list | BaseException:
+    """A child's results (or its exception), once it has ended."""
+    with os.fdopen(fd, "rb") as pipe:
+        data = pipe.read()
+    _, status = os.waitpid(pid, 0)
+    if not data:
+        how = (f"was killed by signal {os.WTERMSIG(status)}" if os.WIFSIGNALED(status)
+               else f"exited with {os.WEXITSTATUS(status)}")
+        return RuntimeError(f"a forked worker {how} before sending its results back")
+    outcome, held = pickle.loads(data)
+    for message, category, filename, lineno in held:
+        warnings.warn_explicit(message, category, filename, lineno)
+    return outcome
