@@ -12,7 +12,6 @@ single measurement); the sampler's share is timed on its own. Spread over the us
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
@@ -21,17 +20,7 @@ from twin.parts.load import load_part
 from twin.pipeline.session import default_sampler, plan_part
 from twin.registry import default_host
 
-
-def least(fn, repeat: int) -> tuple[float, float, object]:
-    """(least CPU seconds, least wall seconds, last result) of `repeat` calls of fn."""
-    cpu = wall = np.inf
-    out = None
-    for _ in range(repeat):
-        c0, w0 = time.process_time(), time.perf_counter()
-        out = fn()
-        cpu = min(cpu, time.process_time() - c0)
-        wall = min(wall, time.perf_counter() - w0)
-    return cpu, wall, out
+from .timing import least
 
 
 def measure(sections: int, repeat: int, cores: int) -> dict:

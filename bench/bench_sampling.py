@@ -20,7 +20,6 @@ leaves every sample where it was).
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 
@@ -29,30 +28,21 @@ from twin.parts.builtin import builtin_names, load_builtin
 from twin.pipeline.session import plan_part
 from twin.registry import default_host
 
+from .timing import least
+
 BASELINE = "equal-arc"
 ERRORS = ("section_rmse_mm", "section_max_mm", "surface_rmse_mm", "surface_max_mm")
-
-
-def cpu_seconds(fn, repeat: int = 1) -> tuple[float, object]:
-    """The least CPU time of `repeat` calls of fn, and its (last) result."""
-    best, out = np.inf, None
-    for _ in range(repeat):
-        start = time.process_time()
-        out = fn()
-        best = min(best, time.process_time() - start)
-    return best, out
 
 
 def measure(part: str, sampler: str, sections: int, points: int, bc: str, repeat: int) -> dict:
     params = {"sampler": {"sections": sections, "points": points}}
     surface = load_builtin(part)
     component = default_host().create("samplers", sampler, params["sampler"])
-    sampler_s, _ = cpu_seconds(
+    sampler_s, _, _ = least(
         lambda: component.sample(surface, None, np.random.default_rng(0)), repeat)
-    plan_s, result = cpu_seconds(
+    plan_s, _, result = least(
         lambda: plan_part(part, methods={"sampler": sampler}, params=params))
-    evaluate_s, st = cpu_seconds(
-        lambda: reconstruction_error(surface, result.plan.sections, bc))
+    evaluate_s, _, st = least(lambda: reconstruction_error(surface, result.plan.sections, bc))
     return {"sampler_s": sampler_s, "plan_s": plan_s, "evaluate_s": evaluate_s,
             "points": result.plan.n_points, "viewpoints": len(result.plan.viewpoints),
             "xyz": np.concatenate([s.points for s in result.plan.sections]),
