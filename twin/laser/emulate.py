@@ -37,7 +37,7 @@ from .scanner_model import ScannerOptics
 # face they start on; far below any feature, far above single-precision noise of the casters.
 SURFACE_OFFSET = 1e-5
 # Rays per caster call: big enough to amortise the call, small enough to keep memory bounded.
-CHUNK_RAYS = 1 << 19
+CHUNK_RAYS = 1 << 15
 RANGE_MARGIN = 1.25
 # Metres added to a body's bounding sphere when whole frames are culled against it.
 REGION_SLACK = 1e-6
@@ -264,7 +264,11 @@ def _scan_chunk(frames: np.ndarray, first: int, optics: ScannerOptics,
     rot, laser = frames[:, :3, :3], frames[:, :3, 3]
     fans = np.matmul(optics.fan, np.transpose(rot, (0, 2, 1)))  # (f, p, 3)
     directions = fans.reshape(-1, 3)
-    start = (laser[:, None, :] + c * fans).reshape(-1, 3)
+    # In place where a result is built from fresh temporaries: each (n, 3) array of a batch is
+    # megabytes of new memory, whose first touch costs about as much as the arithmetic.
+    start = c * fans
+    start += laser[:, None, :]
+    start = start.reshape(-1, 3)
     # Cast past `far` so that a part just out of range counts as "range", not as a miss.
     distance, body, normals_of = caster.first_hits(start, directions,
                                                    RANGE_MARGIN * spec.far - c)
@@ -303,20 +307,23 @@ def _scan_chunk(frames: np.ndarray, first: int, optics: ScannerOptics,
         idx, d, nrm, cos_inc = _where(~blocked, idx, d, nrm, cos_inc)
     frame = idx // n_fan
     hit_distance = distance[idx]
-    points = laser[frame] + hit_distance[:, None] * d
+    points = hit_distance[:, None] * d
+    points += laser[frame]
     cameras = [rot @ camera + laser for camera in optics.cameras]  # (f, 3) each
     seen = np.zeros(len(idx), dtype=bool)
     for k, camera in enumerate(cameras):
         # The first camera looks at every point: no gathers unless some face away from it.
         todo = np.arange(len(idx)) if k == 0 else np.flatnonzero(~seen)
         pick = slice(None) if k == 0 else todo
-        sight = camera[frame[pick]] - points[pick]
+        sight = camera[frame[pick]]
+        sight -= points[pick]
         length = np.sqrt(_dot(sight, sight))
         sight /= length[:, None]
         front = _dot(sight, nrm[pick]) > 0
         whole = k == 0 and front.all()
         todo, sight, length = _where(front, todo, sight, length)
-        origin = (points if whole else points[todo]) + SURFACE_OFFSET * sight
+        origin = SURFACE_OFFSET * sight
+        origin += points if whole else points[todo]
         span = length - SURFACE_OFFSET - c
         clear = ~caster.occluded(origin, sight, span)
         rays += len(todo)
@@ -364,28 +371,37 @@ def emulate_detailed(frames_T: np.ndarray, scanner: ScannerSpec | ScannerOptics,
         return _scan_chunk(frames_T[starts[k]:starts[k + 1]], int(starts[k]), optics, caster,
                            occluders, target_ids)
 
-    chunks, face_z = [], []
+    # The cloud's arrays at their largest (a point per laser ray), filled batch by batch while
+    # the later batches are still being cast, then cut to size: nothing is left to join after
+    # the last batch (the untouched rest of the allocation never costs memory).
+    n_max = len(frames_T) * len(optics.fan)
+    points, normals = np.empty((n_max, 3)), np.empty((n_max, 3))
+    incidence, frame, face_z = np.empty(n_max), np.empty(n_max, dtype=np.int64), np.empty(n_max)
+    filled, rays, lost = 0, 0, dict.fromkeys(LOSSES, 0)
     # Noise is drawn in frame order, so the cloud does not depend on the threading; each batch
     # gets its own while the later ones are still being cast.
     for chunk in _map(scan, range(len(starts) - 1), workers if parallel else 1):
+        at = slice(filled, filled + len(chunk.points))
         noise = optics.error.sample(chunk.distance, chunk.incidence, rng)
-        chunk.points[:] += noise[:, None] * chunk.directions
-        chunks.append(chunk)
+        np.multiply(noise[:, None], chunk.directions, out=points[at])
+        points[at] += chunk.points
+        normals[at], incidence[at], frame[at] = chunk.normals, chunk.incidence, chunk.frame
         # The point left the hit face's plane by noise * (n . d) along the normal n: that
         # over n_z is its height above the plane at its own XY.
         nz = chunk.normals[:, 2]
         above = noise * _dot(chunk.normals, chunk.directions)
-        face_z.append(chunk.points[:, 2] - np.divide(above, nz, out=np.full(len(nz), np.nan),
-                                                     where=nz != 0))
-    lost = {key: sum(chunk.lost[key] for chunk in chunks) for key in LOSSES}
-    if not chunks:
+        np.subtract(points[at, 2], np.divide(above, nz, out=np.full(len(nz), np.nan),
+                                             where=nz != 0), out=face_z[at])
+        filled, rays = at.stop, rays + chunk.rays
+        lost = {key: lost[key] + chunk.lost[key] for key in LOSSES}
+    if len(starts) == 1:
         return Emulation(Cloud.empty(), 0, 0, lost)
-    joined = [np.concatenate([getattr(chunk, key) for chunk in chunks])
-              for key in ("points", "normals", "incidence", "frame")]
-    for arr in joined:
+    for arr in (points, normals, incidence, frame, face_z):
+        # In place (realloc): these arrays own their memory and no view of them is left.
+        arr.resize((filled, *arr.shape[1:]), refcheck=False)
+    for arr in (points, normals, incidence, frame):
         arr.flags.writeable = False  # handed over to the cloud, which need not copy them
-    return Emulation(Cloud(*joined), len(frames_T), sum(chunk.rays for chunk in chunks), lost,
-                     np.concatenate(face_z))
+    return Emulation(Cloud(points, normals, incidence, frame), len(frames_T), rays, lost, face_z)
 
 
 def emulate(frames_T: np.ndarray, scanner: ScannerSpec | ScannerOptics, caster: SceneRayCaster,
