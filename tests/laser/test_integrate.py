@@ -129,3 +129,31 @@ def test_link_poses_match_the_world(setup):
         movers = robot_movers(world, cell, joints, default_host().create("raycasters", "embree"))
     assert len(movers) == len(names)
     np.testing.assert_allclose(movers[0].poses, cell.part_T_base @ poses[names[0]], atol=1e-12)
+
+
+def test_known_cad_z_interpolates_the_outline_only_near_its_ends():
+    """Points across the whole outline, many within rounding of its ragged polylines: the
+    shortcut between their extreme y gives what interpolating every point gives."""
+    from twin.laser.integrate import _ray_top, known_cad_z
+
+    surface = load_part(None)
+    top = _ray_top(surface)
+    rng = np.random.default_rng(5)
+    n = 200_000
+    x = rng.uniform(top[0, 0, 0] - 1e-3, top[-1, 0, 0] + 1e-3, n)
+    lower = np.interp(x, top[:, 0, 0], top[:, 0, 1])
+    upper = np.interp(x, top[:, -1, 0], top[:, -1, 1])
+    y = rng.uniform(lower - 1e-3, upper + 1e-3)
+    edge = rng.random(n) < 0.5  # half of them on a polyline, to the last few ulps
+    y[edge] = np.where(rng.random(n) < 0.5, lower, upper)[edge] + rng.integers(-3, 4, n)[edge] \
+        * np.spacing(0.125)
+    points = np.column_stack([x, y, np.zeros(n)])
+    normals = np.tile([0.0, 0.0, 1.0], (n, 1))
+    normals[::7] = [1.0, 0.0, 0.0]  # facing sideways: never known
+    face_z = rng.uniform(0.0, 0.04, n)
+    inside = ((x > top[0, 0, 0]) & (x < top[-1, 0, 0]) & (y > lower) & (y < upper)
+              & (normals[:, 2] > 0.1))
+    expected = np.where(inside, face_z, np.nan)
+    got = known_cad_z(surface, points, normals, face_z)
+    assert np.array_equal(got, expected, equal_nan=True)
+    assert 0 < np.count_nonzero(np.isnan(got)) < n

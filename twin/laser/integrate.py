@@ -59,6 +59,9 @@ DURING = ("scan", "all")
 # Ray-casting mesh of a parametric part: within ~1 um of the CAD surface (a 500 x 250 mm part
 # becomes ~2e5 triangles, seconds to build, fractions of a microsecond per ray).
 MESH_TOLERANCE = 1e-6
+# Metres beyond a polyline's extreme y that no linear interpolation between its vertices reaches
+# by rounding (that is ~1e-16 of its coordinates).
+OUTLINE_SLACK = 1e-9
 
 
 @dataclass(frozen=True)
@@ -158,19 +161,22 @@ def known_cad_z(surface: Surface, points: np.ndarray, normals: np.ndarray,
     nanometres. Faces facing +Z (normals z > DEFAULT_MIN_NORMAL_Z) only; points off the
     outline, and every point of a mesh part (which may overhang itself), are cast.
     """
-    known = np.full(len(points), np.nan)
     top = _ray_top(surface)
     if top is None:
-        return known
+        return np.full(len(points), np.nan)
     x, y = points[:, 0], points[:, 1]
+    lower, upper = top[:, 0, 1], top[:, -1, 1]
     # The outline: straight at the first and last rows, the grid's polylines at the columns'
     # ends; strictly inside, a point on it is cast.
-    inside = ((x > top[0, 0, 0]) & (x < top[-1, 0, 0])
-              & (y > np.interp(x, top[:, 0, 0], top[:, 0, 1]))
-              & (y < np.interp(x, top[:, -1, 0], top[:, -1, 1])))
-    use = inside & (normals[:, 2] > DEFAULT_MIN_NORMAL_Z)
-    known[use] = face_z[use]
-    return known
+    use = (x > top[0, 0, 0]) & (x < top[-1, 0, 0]) & (normals[:, 2] > DEFAULT_MIN_NORMAL_Z)
+    # Between the polylines' extreme y (widened past interp's rounding) a point is inside
+    # whatever its x: only the few nearer the ragged ends are interpolated.
+    edge = np.flatnonzero(use & ((y <= lower.max() + OUTLINE_SLACK)
+                                 | (y >= upper.min() - OUTLINE_SLACK)))
+    xe, ye = x[edge], y[edge]
+    use[edge] = ((ye > np.interp(xe, top[:, 0, 0], lower))
+                 & (ye < np.interp(xe, top[:, -1, 0], upper)))
+    return np.where(use, face_z, np.nan)
 
 
 def link_meshes(urdf_path: str | Path) -> dict[str, trimesh.Trimesh]:
