@@ -24,7 +24,7 @@ import numpy as np
 
 from twin.components import Placement, PlannerResult, ViewpointPlanner
 from twin.geometry import plane2d
-from twin.geometry.constraints import view_constraints
+from twin.geometry.constraints import met_without_slack, view_constraints
 from twin.hookspecs import hookimpl
 from twin.model import ScannerSpec, Section
 from twin.pipeline.attitude import scanner_rotation
@@ -124,21 +124,26 @@ class _SectionPlanner:
         n2 = section.normals @ self.basis.T
         lean = np.arcsin(np.clip(np.abs(section.normals @ section.normal), 0.0, 1.0))
         alpha = planner.in_plane_half_angle(scanner, lean)
-        seeable = np.isfinite(alpha)
+        seeable = np.flatnonzero(np.isfinite(alpha))
         self.axis2 = n2 / np.maximum(np.linalg.norm(n2, axis=1, keepdims=True), 1e-12)
-        self.regions = [plane2d.sector_polygon(self.p2[i], np.arctan2(*self.axis2[i][::-1]),
-                                               alpha[i], scanner.far, arc_steps)
-                        if seeable[i] else None for i in range(len(self.p2))]
+        sectors = plane2d.sector_polygons(
+            self.p2[seeable], np.arctan2(self.axis2[seeable, 1], self.axis2[seeable, 0]),
+            alpha[seeable], scanner.far, arc_steps)
+        self.regions: list[plane2d.Ring | None] = [None] * len(self.p2)
+        for i, sector in zip(seeable.tolist(), sectors.tolist(), strict=True):
+            self.regions[i] = sector
+        # split_to and smooth ask again for the regions of grow's groups and of their halves
+        self.known: dict[tuple[int, ...], plane2d.Ring] = {}
         self.unseen: list[int] = []
 
-    def position(self, group: Sequence[int], region: np.ndarray,
+    def position(self, group: Sequence[int], region: plane2d.Ring,
                  toward: np.ndarray | None = None, weight: float = 0.0) -> np.ndarray | None:
         """A 3-D position in `region` meeting every constraint for `group`, or None.
 
         The feasible candidate nearest the group's ideal position wins; with `toward` (a 3-D
         point) the target is moved that way by `weight`.
         """
-        if len(region) < 3 or plane2d.area(region) <= 1e-12:
+        if _vanished(region):
             return None
         idx = list(group)
         axis = self.axis2[idx].sum(axis=0)
@@ -147,10 +152,11 @@ class _SectionPlanner:
         if toward is not None:
             target = (1 - weight) * target + weight * (
                 (toward - self.section.origin) @ self.basis.T)
-        centre = region.mean(axis=0)
+        polygon = np.array(region)
+        centre = polygon.mean(axis=0)
         nearest = plane2d.closest_point(region, target)
         candidates = np.vstack([nearest, 0.5 * (nearest + centre), centre,
-                                centre + 0.9 * (region - centre)])
+                                centre + 0.9 * (polygon - centre)])
         order = np.argsort(np.linalg.norm(candidates - target, axis=1), kind="stable")
         sec = self.section
         R = scanner_rotation(sec.normal, sec.normals[idx])
@@ -159,39 +165,116 @@ class _SectionPlanner:
         feasible = np.flatnonzero(ok.all(axis=1))
         return positions[feasible[0]] if len(feasible) else None
 
+    def extended(self, group: tuple[int, ...], region: plane2d.Ring | None) -> plane2d.Ring:
+        """The region of `group` from `region`, that of group[:-1] (None for a single point):
+        its sectors intersected in order, empty once the intersection vanishes."""
+        if region is None:
+            return self.regions[group[0]]
+        known = self.known.get(group)
+        if known is None:
+            known = self.known[group] = (region if len(region) < 3 else
+                                         plane2d.intersect(region, self.regions[group[-1]]))
+        return known
+
+    def region(self, group: Sequence[int]) -> plane2d.Ring:
+        """The region of `group`, from memory as far as it goes."""
+        region, key = None, ()
+        for i in group:
+            key += (i,)
+            region = self.extended(key, region)
+        return region
+
     def fit(self, group: Sequence[int], toward: np.ndarray | None = None,
             weight: float = 0.0) -> np.ndarray | None:
-        region = self.regions[group[0]]
-        for i in group[1:]:
-            region = plane2d.intersect(region, self.regions[i])
-            if len(region) < 3:
-                return None
-        return self.position(group, region, toward, weight)
+        return self.position(group, self.region(group), toward, weight)
+
+    def screen(self, members: Sequence[int], regions: list[plane2d.Ring]) -> np.ndarray:
+        """Which of the last t trials of a growing group surely have a feasible position.
+
+        members : the group's points so far; trial j of the t is the group
+            members[:len(members) - t + j + 1], of region regions[j].
+        Returns (t,) bool, in one vectorised pass where `position` takes one trial at a time.
+        True: `position` finds a candidate meeting every constraint, as its `centre`, or its
+        target when that lies inside the region (`nearest` is then the target), meets them
+        all without the slack. False decides nothing.
+        """
+        sec = self.section
+        idx = np.asarray(members)
+        sizes = np.arange(len(idx) - len(regions), len(idx)) + 1
+        axis = np.cumsum(self.axis2[idx], axis=0)[sizes - 1]
+        axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
+        target = (np.cumsum(self.p2[idx], axis=0)[sizes - 1] / sizes[:, None]
+                  + self.scanner.best * axis)
+        z = -np.cumsum(sec.normals[idx], axis=0)[sizes - 1]
+        z -= (z @ sec.normal)[:, None] * sec.normal
+        length = np.linalg.norm(z, axis=1)
+        # normals that nearly cancel are left to position, where scanner_rotation refuses them
+        usable = length > 1e-6
+        bisector = z / np.maximum(length, 1e-12)[:, None]
+        outside = np.arange(len(idx)) >= sizes[:, None]  # (t, members): not in the trial
+
+        def serves_all(candidate: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            """(r, 2) a candidate for each trial of `rows` -> (r,) whether it serves them all."""
+            positions = sec.origin + candidate @ self.basis
+            ok = met_without_slack(self.scanner, positions[:, None], bisector[rows, None],
+                                   sec.points[idx], sec.normals[idx])
+            return (ok | outside[rows]).all(axis=1)
+
+        padded, counts = plane2d.pad_polygons(regions)
+        passed = usable & serves_all(plane2d.vertex_means(padded, counts), np.arange(len(sizes)))
+        rows = np.flatnonzero(usable & ~passed)
+        if len(rows):
+            rows = rows[plane2d.contains_strictly(padded[rows], target[rows], 1e-15)]
+            passed[rows] = serves_all(target[rows], rows)
+        return passed
+
+    def grown(self, members: list[int]) -> int:
+        """How many of `members` (seeable points, a new group's first one first) greedy growth
+        puts in the group; 0 when no position sees the first.
+
+        Growth mostly goes on, so trials are built ahead in blocks, doubling, and screened
+        at once; only the trials the screen leaves open go to `position`.
+        """
+        regions: list[plane2d.Ring] = []
+        key: tuple[int, ...] = ()
+        block = 64
+        while True:
+            first, vanished = len(regions), False
+            for i in members[first:first + block]:
+                key += (i,)
+                region = self.extended(key, regions[-1] if regions else None)
+                if _vanished(region):
+                    vanished = True
+                    break
+                regions.append(region)
+            if len(regions) > first:
+                passed = self.screen(members[:len(regions)], regions[first:])
+                for j in np.flatnonzero(~passed).tolist():
+                    if self.position(members[:first + j + 1], regions[first + j]) is None:
+                        return first + j
+            if vanished or len(regions) == len(members):
+                return len(regions)
+            block *= 2
 
     def grow(self) -> list[tuple[list[int], np.ndarray]]:
-        """Greedy groups along the section, each with its viewpoint position."""
+        """Greedy groups along the section, each with its viewpoint position.
+
+        A group takes the next point while `position` still finds a viewpoint for it; a point
+        no viewpoint sees on its own is unseen.
+        """
+        seeable = [i for i, own in enumerate(self.regions) if own is not None]
+        self.unseen.extend(i for i, own in enumerate(self.regions) if own is None)
         groups: list[tuple[list[int], np.ndarray]] = []
-        group: list[int] = []
-        region = pos = None
-        for i, own in enumerate(self.regions):
-            if own is None:
-                self.unseen.append(i)
-                continue
-            if group:
-                trial = plane2d.intersect(region, own)
-                trial_pos = self.position([*group, i], trial)
-                if trial_pos is not None:
-                    group, region, pos = [*group, i], trial, trial_pos
-                    continue
-                groups.append((group, pos))
-            single = self.position([i], own)
-            if single is None:
-                self.unseen.append(i)
-                group, region, pos = [], None, None
+        start = 0
+        while start < len(seeable):
+            size = self.grown(seeable[start:])
+            if size:
+                group = seeable[start:start + size]
+                groups.append((group, self.position(group, self.region(group))))
             else:
-                group, region, pos = [i], own, single
-        if group:
-            groups.append((group, pos))
+                self.unseen.append(seeable[start])
+            start += max(size, 1)
+        self.unseen.sort()
         return groups
 
     def split_to(self, groups: list[tuple[list[int], np.ndarray]],
@@ -212,6 +295,11 @@ class _SectionPlanner:
             else:
                 break
         return groups
+
+
+def _vanished(region: plane2d.Ring) -> bool:
+    """No room for a viewpoint: fewer than three vertices, or next to no area."""
+    return len(region) < 3 or plane2d.area(region) <= 1e-12
 
 
 @hookimpl

@@ -38,3 +38,29 @@ def view_constraints(scanner: ScannerSpec, position: np.ndarray, rotation: np.nd
     }
     checks["ok"] = checks["incidence"] & checks["fov"] & checks["depth"]
     return checks
+
+
+def met_without_slack(scanner: ScannerSpec, positions: np.ndarray, bisectors: np.ndarray,
+                      points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Whether every constraint holds with its slack to spare, for many pose-point pairs.
+
+    positions, bisectors, points, normals : arrays broadcasting to (..., 3): laser centre, fan
+    bisector (the rotation's unit Z), surface point and unit normal of each pair.
+    Returns (...) bool. A pose computed a few ulps away from the one `view_constraints` is
+    given moves each cosine and distance by orders of magnitude less than the slack, so where
+    this says True, `view_constraints` says "ok" for that pose however its products were
+    rounded. Angles are compared by their cosines, which spares the arccos.
+    """
+    # by components: a sum over a last axis of three costs numpy several times the products
+    offset = [positions[..., k] - points[..., k] for k in range(3)]
+    dist = np.sqrt(_dot(offset, offset))
+    along = _dot(offset, [normals[..., k] for k in range(3)])  # dist * cos(incidence)
+    ahead = -_dot(offset, [bisectors[..., k] for k in range(3)])  # dist * cos(off the bisector)
+    return ((along >= np.cos(np.radians(scanner.max_incidence_deg)) * dist)
+            & (ahead >= np.cos(np.radians(scanner.fov_deg) / 2) * dist)
+            & (dist >= scanner.near) & (dist <= scanner.far))
+
+
+def _dot(a: list[np.ndarray], b: list[np.ndarray]) -> np.ndarray:
+    """Dot products of vectors given as three component arrays each."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
