@@ -161,6 +161,10 @@ class _SectionPlanner:
         sec = self.section
         R = scanner_rotation(sec.normal, sec.normals[idx])
         positions = sec.origin + candidates[order] @ self.basis
+        # the nearest candidate mostly serves them all, and the cheap check can say so
+        if met_without_slack(self.scanner, positions[0], R[:, 2], sec.points[idx],
+                             sec.normals[idx]).all():
+            return positions[0]
         ok = view_constraints(self.scanner, positions, R, sec.points[idx], sec.normals[idx])["ok"]
         feasible = np.flatnonzero(ok.all(axis=1))
         return positions[feasible[0]] if len(feasible) else None

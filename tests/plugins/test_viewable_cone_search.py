@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from twin.geometry import plane2d
 from twin.geometry.constraints import met_without_slack, view_constraints
 from twin.model import ScannerSpec, Section
+from twin.pipeline.attitude import scanner_rotation
 from twin_plugins.planners.viewable_cone import ViewableCone, _SectionPlanner
 
 SCANNERS = [ScannerSpec("wide", near=0.175, far=0.425, fov_deg=49.2, max_incidence_deg=60.0),
@@ -31,8 +32,32 @@ def random_section(seed: int, n: int, width: float, bumps: float, lean_deg: floa
                    normals=normals)
 
 
+def plain_position(sp: _SectionPlanner, group: list[int], region: plane2d.Ring,
+                   toward: np.ndarray | None = None, weight: float = 0.0) -> np.ndarray | None:
+    """`position` as first written: every candidate through `view_constraints`."""
+    if len(region) < 3 or plane2d.area(region) <= 1e-12:
+        return None
+    axis = sp.axis2[group].sum(axis=0)
+    axis /= max(np.linalg.norm(axis), 1e-12)
+    target = sp.p2[group].mean(axis=0) + sp.scanner.best * axis
+    if toward is not None:
+        target = (1 - weight) * target + weight * ((toward - sp.section.origin) @ sp.basis.T)
+    polygon = np.array(region)
+    centre = polygon.mean(axis=0)
+    nearest = plane2d.closest_point(region, target)
+    candidates = np.vstack([nearest, 0.5 * (nearest + centre), centre,
+                            centre + 0.9 * (polygon - centre)])
+    order = np.argsort(np.linalg.norm(candidates - target, axis=1), kind="stable")
+    sec = sp.section
+    R = scanner_rotation(sec.normal, sec.normals[group])
+    positions = sec.origin + candidates[order] @ sp.basis
+    ok = view_constraints(sp.scanner, positions, R, sec.points[group], sec.normals[group])["ok"]
+    feasible = np.flatnonzero(ok.all(axis=1))
+    return positions[feasible[0]] if len(feasible) else None
+
+
 def plain_greedy(sp: _SectionPlanner) -> tuple[list[tuple[list[int], np.ndarray]], list[int]]:
-    """The search as first written: every trial through `position`, one at a time."""
+    """The search as first written: every trial through `plain_position`, one at a time."""
     groups, group, region, pos, unseen = [], [], None, None, []
     for i, own in enumerate(sp.regions):
         if own is None:
@@ -40,12 +65,12 @@ def plain_greedy(sp: _SectionPlanner) -> tuple[list[tuple[list[int], np.ndarray]
             continue
         if group:
             trial = plane2d.intersect(region, own)
-            trial_pos = sp.position([*group, i], trial)
+            trial_pos = plain_position(sp, [*group, i], trial)
             if trial_pos is not None:
                 group, region, pos = [*group, i], trial, trial_pos
                 continue
             groups.append((group, pos))
-        single = sp.position([i], own)
+        single = plain_position(sp, [i], own)
         if single is None:
             unseen.append(i)
             group, region, pos = [], None, None
@@ -95,6 +120,29 @@ def test_screen_passes_only_trials_position_accepts(seed, n, width, bumps, lean_
     passed = sp.screen(members[:len(regions)], regions)
     for k in np.flatnonzero(passed).tolist():
         assert sp.position(members[:k + 1], regions[k]) is not None
+
+
+@settings(max_examples=100, deadline=None)
+@given(**SECTIONS, weight=st.floats(0.0, 1.0), lift=st.floats(0.0, 0.5))
+def test_position_is_the_plain_one(seed, n, width, bumps, lean_deg, scanner, cone_angle, weight,
+                                   lift):
+    """On whole runs and halves of them, with and without a point to move towards."""
+    section = random_section(seed, n, width, bumps, lean_deg)
+    planner = ViewableCone(cone_angle=cone_angle)
+    sp = _SectionPlanner(section, scanner, planner, planner.arc_steps)
+    members = [i for i, own in enumerate(sp.regions) if own is not None]
+    toward = section.points.mean(axis=0) + np.array([0.0, 0.05, lift])
+    for group in (members[:1], members[:3], members[:len(members) // 2],
+                  members[len(members) // 2:]):
+        if not group:
+            continue
+        region = sp.region(group)
+        for args in ((), (toward, weight)):
+            got, want = sp.position(group, region, *args), plain_position(sp, group, region,
+                                                                          *args)
+            assert (got is None) == (want is None)
+            if got is not None:
+                assert got.tobytes() == want.tobytes()
 
 
 @settings(max_examples=100, deadline=None)
