@@ -142,3 +142,28 @@ def test_coverage_voxel_shortcut_matches_a_tree_over_the_whole_cloud():
     got = coverage_of(surface, points).covered
     assert 0.05 < expected.mean() < 0.95
     np.testing.assert_array_equal(got, expected)
+
+
+def test_voxel_windows_number_every_voxel_near_the_given_ones_once():
+    from twin.evaluate.coverage import VoxelGrid, VoxelWindows
+
+    reach = 2
+    grid = VoxelGrid(np.zeros(3), 1.0, np.array([40, 30, 50]))
+    rng = np.random.default_rng(3)
+    # A wavy sheet of voxels and a few stacked above it, all reach + 1 from the sides.
+    ix = rng.integers(reach + 1, 40 - reach - 1, 300)
+    iy = rng.integers(reach + 1, 30 - reach - 1, 300)
+    iz = np.clip(10 + (ix // 3) + rng.integers(0, 3, 300), reach + 1, 50 - reach - 2)
+    iz[:20] += 25
+    iz = np.minimum(iz, 50 - reach - 2)
+    windows = VoxelWindows.around(grid, ix * 30 + iy, iz, reach)
+    steps = np.arange(-reach, reach + 1)
+    near = {(a + i, b + j, c + k) for a, b, c in zip(ix, iy, iz, strict=True)
+            for i in steps for j in steps for k in steps}
+    every = np.array([(a, b, c) for a in range(40) for b in range(30) for c in range(50)])
+    numbers = windows.numbers(every[:, 0] * 30 + every[:, 1], every[:, 2])
+    is_near = np.array([tuple(v) in near for v in every.tolist()])
+    inside = numbers < windows.size - 1
+    assert inside[is_near].all()
+    assert len(np.unique(numbers[inside])) == np.count_nonzero(inside)  # one number each
+    assert windows.size - 1 < len(every) / 3  # compact: not the grid's whole height

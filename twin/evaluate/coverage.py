@@ -174,7 +174,8 @@ VOXEL_REACH = 2
 
 @dataclass(frozen=True, eq=False)
 class VoxelGrid:
-    """A grid of cubic voxels over a box, each numbered by one int64 key.
+    """A grid of cubic voxels over a box; a voxel is named by its column ix * ny + iy and its
+    level iz.
 
     origin : (3,) float, m, the box's low corner; edge : m; shape : (3,) int, voxels per axis.
     """
@@ -190,56 +191,86 @@ class VoxelGrid:
         extent = points.max(axis=0) + margin * edge - origin
         return cls(origin, edge, np.floor(extent / edge).astype(np.int64) + 1)
 
-    def keys(self, points: np.ndarray) -> np.ndarray:
-        """(n,) int64: the key of each point's voxel; a point outside the grid takes its
-        nearest border voxel's."""
+    def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n,) int64 columns and (n,) int64 levels of the points' voxels; a point outside the
+        grid takes its nearest border voxel's."""
         # Column by column: (n, 3) temporaries cost more in fresh memory than the arithmetic.
-        key = np.zeros(len(points), dtype=np.int64)
+        column = np.zeros(len(points), dtype=np.int64)
         for axis in range(3):
             index = points[:, axis] - self.origin[axis]
             index /= self.edge
             np.floor(index, out=index)
             np.clip(index, 0, self.shape[axis] - 1, out=index)
-            key *= self.shape[axis]
-            key += index.astype(np.int64)
-        return key
-
-    def dilated(self, keys: np.ndarray, reach: int) -> np.ndarray:
-        """The sorted distinct keys of the voxels within `reach` voxels along every axis of
-        those of `keys` (all inside the grid, at least `reach` voxels from its sides)."""
-        steps = np.arange(-reach, reach + 1)
-        out = _distinct(keys)
-        for stride in (self.shape[1] * self.shape[2], self.shape[2], 1):
-            out = _distinct((out[:, None] + stride * steps).ravel())
-        return out
+            if axis == 2:
+                return column, index.astype(np.int64)
+            column *= self.shape[axis]
+            column += index.astype(np.int64)
+        raise AssertionError("unreachable")
 
 
-def _distinct(values: np.ndarray) -> np.ndarray:
-    """Sorted distinct values: np.unique hashes wide-ranged integers, many times slower."""
-    values = np.sort(values)
-    return values[np.r_[True, values[1:] != values[:-1]]] if len(values) else values
+@dataclass(frozen=True, eq=False)
+class VoxelWindows:
+    """The voxels of a grid near some voxels of it, numbered compactly, so a table over them is
+    a few entries per column where one over the grid would be its whole height.
 
+    Each column's window holds the levels from `reach` below the lowest to `reach` above the
+    highest of those voxels in the columns within `reach` of it: every voxel within `reach`
+    along each axis of one of them has a number. low : (columns,) int64, each window's lowest
+    level; width : (columns,) int64, its levels (0: no window); start : (columns,) int64, the
+    number of its lowest voxel; size : one more than the numbers in use: number size - 1 stands
+    for every voxel outside the windows.
+    """
 
-def _members(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    """(n,) bool: which of `keys` are among `sorted_keys` (sorted, non-empty)."""
-    at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
-    return sorted_keys[at] == keys
+    low: np.ndarray
+    width: np.ndarray
+    start: np.ndarray
+    size: int
+
+    @classmethod
+    def around(cls, grid: VoxelGrid, column: np.ndarray, level: np.ndarray, reach: int
+               ) -> VoxelWindows:
+        """Windows around the voxels (column (k,), level (k,)), all at least `reach` voxels
+        from the grid's sides."""
+        from scipy.ndimage import maximum_filter, minimum_filter
+
+        shape = (int(grid.shape[0]), int(grid.shape[1]))
+        # Columns without a voxel: lowest above the grid, highest below it.
+        lowest = np.full(shape[0] * shape[1], int(grid.shape[2]))
+        np.minimum.at(lowest, column, level)
+        highest = np.full(shape[0] * shape[1], -1)
+        np.maximum.at(highest, column, level)
+        # "nearest": beyond the grid's sides as at them, where no voxel is.
+        side = 2 * reach + 1
+        lowest = minimum_filter(lowest.reshape(shape), size=side, mode="nearest").ravel()
+        highest = maximum_filter(highest.reshape(shape), size=side, mode="nearest").ravel()
+        near = highest >= 0
+        low = np.where(near, lowest - reach, 0)
+        width = np.where(near, highest + reach - low + 1, 0)
+        return cls(low, width, np.cumsum(width) - width, int(width.sum()) + 1)
+
+    def numbers(self, column: np.ndarray, level: np.ndarray) -> np.ndarray:
+        """The numbers of the voxels (column, level) (int64 arrays of one shape), size - 1 for
+        those outside the windows."""
+        above = level - self.low[column]
+        inside = (above >= 0) & (above < self.width[column])
+        return np.where(inside, self.start[column] + above, self.size - 1)
 
 
 @dataclass(frozen=True, eq=False)
 class ScannedSurface:
     """All that coverage needs of the part, whatever the cloud: the scanned faces split for a
-    radius, with the split faces' centroids (f, 3) and areas (f,), m and m^2, and the voxel
-    grid of the coverage shortcut with the key of each centroid's voxel (f,) and the order
-    (f,) that sorts those keys."""
+    radius, with the split faces' centroids (f, 3) and areas (f,), m and m^2, the voxel grid of
+    the coverage shortcut, the column and level (f,) of each centroid's voxel, windows around
+    those voxels and each centroid voxel's number in them (f,)."""
 
     radius: float
     split: SplitFaces
     centroids: np.ndarray
     areas: np.ndarray
     grid: VoxelGrid
-    centroid_keys: np.ndarray
-    key_order: np.ndarray
+    centroid_cells: tuple[np.ndarray, np.ndarray]
+    windows: VoxelWindows
+    centroid_numbers: np.ndarray
 
 
 def scanned_surface(mesh: Any, radius: float = DEFAULT_RADIUS,
@@ -249,12 +280,13 @@ def scanned_surface(mesh: Any, radius: float = DEFAULT_RADIUS,
         raise InputError(f"coverage radius must be > 0 m, got {radius}", stage="evaluate")
     split = split_faces(mesh, min_normal_z, max_edge=radius)
     centroids, areas = split.centroids_and_areas()
-    # One voxel more than the reach: no dilated centroid voxel is a border voxel, where the
-    # points outside the grid fall.
+    # One voxel more than the reach: no voxel within the reach of a centroid's is a border
+    # voxel, where the points outside the grid fall.
     grid = VoxelGrid.around(centroids, VOXEL_EDGE * radius, VOXEL_REACH + 1)
-    keys = grid.keys(centroids)
-    return ScannedSurface(radius, split, centroids, areas, grid, keys,
-                          np.argsort(keys, kind="stable"))
+    cells = grid.cells(centroids)
+    windows = VoxelWindows.around(grid, *cells, VOXEL_REACH)
+    return ScannedSurface(radius, split, centroids, areas, grid, cells, windows,
+                          windows.numbers(*cells))
 
 
 def _covered(surface: ScannedSurface, points: np.ndarray) -> np.ndarray:
@@ -262,17 +294,27 @@ def _covered(surface: ScannedSurface, points: np.ndarray) -> np.ndarray:
 
     A centroid sharing its voxel with a point is covered outright (most of them); the others are
     looked up in a search tree over only the points in voxels that can hold one within the
-    radius of them, which gives the same answer as a tree over the whole cloud.
+    radius of them, which gives the same answer as a tree over the whole cloud. Voxels are
+    tables over the windows' numbers: a mark or a look-up per point, no sort and no search.
     """
-    grid, centroid_keys, order = surface.grid, surface.centroid_keys, surface.key_order
-    keys = grid.keys(points)
-    covered = np.empty(len(centroid_keys), dtype=bool)
-    # Sorted needles: the binary searches walk the sorted keys in order, in cache.
-    covered[order] = _members(np.sort(keys), centroid_keys[order])
+    windows = surface.windows
+    numbers = windows.numbers(*surface.grid.cells(points))
+    occupied = np.zeros(windows.size, dtype=bool)
+    occupied[numbers] = True
+    occupied[-1] = False  # the voxels outside the windows hold no centroid
+    covered = occupied[surface.centroid_numbers]
     rest = np.flatnonzero(~covered)
     if len(rest) == 0:
         return covered
-    near = _members(grid.dilated(centroid_keys[rest], VOXEL_REACH), keys)
+    wanted = np.zeros(windows.size, dtype=bool)
+    column, level = (cell[rest] for cell in surface.centroid_cells)
+    steps = np.arange(-VOXEL_REACH, VOXEL_REACH + 1)
+    levels = level[:, None] + steps
+    rows = int(surface.grid.shape[1])
+    for di in steps:
+        for dj in steps:
+            wanted[windows.numbers((column + (di * rows + dj))[:, None], levels)] = True
+    near = wanted[numbers]
     if near.any():
         tree = cKDTree(points[near], balanced_tree=False, compact_nodes=False)
         dist, _ = tree.query(surface.centroids[rest], distance_upper_bound=surface.radius,
