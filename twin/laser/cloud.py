@@ -115,9 +115,15 @@ def ply_bytes(cloud: Cloud, unit: str = "m") -> memoryview:
     buffer = np.empty(len(header) + len(cloud) * dtype.itemsize, dtype=np.uint8)
     buffer[:len(header)] = np.frombuffer(header, dtype=np.uint8)
     rows = buffer[len(header):].view(dtype)
-    for axis, key in enumerate("xyz"):
-        rows[key] = cloud.points[:, axis] * UNIT_SCALE[unit]
-        rows["n" + key] = cloud.normals[:, axis]
+
+    def columns(first: str) -> np.ndarray:
+        # Three consecutive properties of the rows as one (n, 3) array: one pass, not three.
+        field = rows[first]
+        return np.lib.stride_tricks.as_strided(field, shape=(len(cloud), 3),
+                                               strides=(dtype.itemsize, field.itemsize))
+
+    np.multiply(cloud.points, UNIT_SCALE[unit], out=columns("x"))
+    columns("nx")[:] = cloud.normals
     rows["incidence"] = cloud.incidence
     rows["frame"] = cloud.frame
     return memoryview(buffer)
