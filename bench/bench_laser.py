@@ -148,17 +148,20 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
     cell = default_cell()
     runs = []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         result = simulate(plan, surface, cell, emulate_scan=laser_hook(
             plan, surface, cell, "/tmp/bench-laser-sim", LaserOptions()))
         t = result.scan_output.timings
         # The PNG maps are pictures for people, written after every figure is known: apart.
-        runs.append((time.perf_counter() - start - t["laser_maps_s"], t))
-    sim, t = min(runs, key=lambda run: run[0])
+        runs.append((time.perf_counter() - start - t["laser_maps_s"],
+                     time.process_time() - cpu - t["laser_maps_cpu_s"], t))
+    sim, _, t = min(runs, key=lambda run: run[0])
+    least_cpu = min(run[1] for run in runs)
     cycle = result.trajectory.cycle_time_s
     first = f" (first run {runs[0][0]:.2f} s)" if repeat > 1 else ""
     print(f"\nsimulate {plan_path}: wall {sim:.2f} s{first} for a {cycle:.2f} s cycle "
-          f"({cycle / sim:.1f}x real time), then the PNG maps {t['laser_maps_s']:.2f} s; laser "
+          f"({cycle / sim:.1f}x real time), CPU {least_cpu:.2f} s (least of the runs, all "
+          f"threads), then the PNG maps {t['laser_maps_s']:.2f} s; laser "
           f"emulation {t['laser_emulation_s']:.2f} s for {t['laser_scan_time_s']:.2f} s of "
           f"scanning ({1 / t['laser_emulation_over_scan_time']:.1f}x), evaluation "
           f"{t['laser_evaluation_s']:.2f} s, setup {t['laser_setup_s']:.2f} s")

@@ -342,7 +342,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
             tracking = {**tracker.to_dict(), **tracking_report(seen, times, frames)}
         cov = covering.result()
         files = {"cloud": written.result().name}
-    evaluated = time.perf_counter()
+    evaluated, evaluated_cpu = time.perf_counter(), time.process_time()
     if options.maps:
         files["coverage_map"] = coverage_map_png(cov, out / "coverage.png").name
         if len(cloud):
@@ -365,10 +365,12 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     }
     if tracking is not None:
         report["tracker"] = tracking
-    done = time.perf_counter()
+    done, maps_cpu = time.perf_counter(), time.process_time() - evaluated_cpu
     scan_time = len(frames) / scanner.profile_rate_hz
     timings = {"laser_setup_s": emulated - started, "laser_emulation_s": scanned - emulated,
                "laser_evaluation_s": evaluated - scanned, "laser_maps_s": done - evaluated,
+               # The process's: nothing else of the laser stage runs while the maps are drawn.
+               "laser_maps_cpu_s": maps_cpu,
                "laser_scan_time_s": scan_time,
                "laser_emulation_over_scan_time": (scanned - emulated) / max(scan_time, 1e-9)}
     return LaserOutcome(report=report, timings=timings)
