@@ -177,3 +177,36 @@ def test_emulate_targets_only(host):
     cloud = emulate(frames, scanner_spec(cameras=2), caster, np.random.default_rng(0),
                     targets=[PART])
     assert len(cloud) > 0 and np.all(np.abs(cloud.points[:, 2]) < 1e-6)
+
+
+def test_batches_and_workers_do_not_change_the_emulation(host):
+    """The cloud's arrays are filled batch by batch at their offsets: any batch size, one
+    worker or two, gives the same points, normals, face heights, ray counts and losses."""
+    spec = scanner_spec(noise_sigma=20e-6)
+    caster = make_caster(host, "embree", scene_of(part=plate(), wall=wall()))
+    frames = down_frames(np.linspace(0.05, 0.35, 41), tilt_deg=15)
+    runs = [emulate_detailed(frames, spec, caster, np.random.default_rng(3), chunk_rays=rays,
+                             workers=workers, targets=[PART])
+            for rays, workers in ((1 << 15, 2), (700, 1), (1900, 2), (10**7, 1))]
+    for run in runs[1:]:
+        for key in ("points", "normals", "incidence", "frame"):
+            np.testing.assert_array_equal(getattr(run.cloud, key), getattr(runs[0].cloud, key))
+        np.testing.assert_array_equal(run.face_z, runs[0].face_z)
+        assert (run.rays, run.lost) == (runs[0].rays, runs[0].lost)
+    assert runs[0].lost["laser_blocked"] == 0 and runs[0].lost["miss"] > 0
+    # On the plate a point's face height is the plate's (zero, to single-precision casting),
+    # whatever the noise moved the point by.
+    np.testing.assert_allclose(runs[0].face_z, 0.0, atol=1e-6)
+    assert np.abs(runs[0].cloud.points[:, 2]).max() > 1e-5
+    assert not runs[0].cloud.points.flags.writeable and runs[0].cloud.points.base is None
+
+
+def test_no_frames_and_no_hits_give_empty_clouds(host):
+    caster = make_caster(host, "embree", scene_of(part=plate()))
+    spec = scanner_spec()
+    none = emulate_detailed(np.zeros((0, 4, 4)), spec, caster, np.random.default_rng(0))
+    away = emulate_detailed(down_frames([5.0, 6.0]), spec, caster, np.random.default_rng(0))
+    for run in (none, away):
+        assert run.cloud.points.shape == (0, 3) and run.cloud.normals.shape == (0, 3)
+        assert len(run.cloud.frame) == len(run.face_z) == 0
+    assert away.lost["miss"] == away.rays == 2 * spec.points_per_profile
