@@ -2,7 +2,7 @@
 
 Each built-in part is written as a STEP solid (parts/export_step.py) and read back; the columns
 are bench_parts' (section, 1000-parameter evaluations, the arc table, distance, meshing), so the
-rows compare directly, followed by the read time (two reads: see twin.parts.cad._survives) and
+rows compare directly, followed by the read time (two reads: see twin.parts.cad._trial_read) and
 an equal-arc plan of the default part from both, with the ratio.
 """
 

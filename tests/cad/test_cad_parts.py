@@ -160,6 +160,23 @@ def test_a_crash_inside_opencascade_is_an_input_error(cad_files, monkeypatch):
         cad.read_cad(cad_files["step-mm"])
 
 
+def test_a_read_that_never_ends_is_stopped_and_refused(cad_files, monkeypatch):
+    import time
+
+    from twin.parts import cad
+
+    def loops(path):
+        while True:
+            time.sleep(1)
+
+    monkeypatch.setattr(cad, "_build", loops)
+    monkeypatch.setattr(cad, "READ_LIMIT_S", 0.3)
+    start = time.monotonic()
+    with pytest.raises(InputError, match=r"did not finish reading this file in 1 s"):
+        cad.read_cad(cad_files["step-mm"])  # 0.3 s + 2 s/MB of a 0.18 MB file
+    assert time.monotonic() - start < 5
+
+
 def test_analytic_faces_are_exact(tmp_path):
     """A half cylinder (axis X, radius 0.1 m): GeomConvert's rational form, evaluated exactly."""
     import math

@@ -4,7 +4,8 @@ Reading: OpenCascade converts the file's length unit (STEP: the SI_UNIT of the f
 STEPControl_Reader.FileUnits; IGES: the global section's unit flag) to the session unit, which is
 set to metres (STEP: SetSystemLengthUnit(1000) in mm; IGES: the global section's cascade unit).
 A file with syntax errors is refused before the transfer, and the whole read is first tried in
-a forked child, because OpenCascade dies of SIGSEGV on some broken files (see _survives).
+a forked child, because OpenCascade dies of SIGSEGV on some broken files, or never finishes
+(see _trial_read).
 
 Evaluation: every face becomes a NURBS patch, its Geom_BSplineSurface as stored (B-spline faces
 keep their own parametrisation) or GeomConvert's exact rational form of an analytic surface
@@ -37,6 +38,8 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import signal
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache, cached_property
@@ -63,6 +66,11 @@ _NEWTON = 40
 _START_GRID = (65, 65)
 _JOIN_TOL = 1e-6
 _MESH_DEFLECTION = 5e-5
+# A trial read that takes longer than this is taken for one that never ends (some mangled files
+# send OpenCascade into a loop): 30 s, plus 2 s per MB for big real parts. The built-in part's
+# 181 KB STEP file reads in 0.3 s.
+READ_LIMIT_S = 30.0
+READ_LIMIT_S_PER_MB = 2.0
 
 
 @cache
@@ -260,15 +268,20 @@ def _read_shape(path: Path):
     return reader.OneShape(), UNIT_NAMES.get(unit, unit)
 
 
-def _survives(path: Path) -> bool:
-    """Whether OpenCascade reads and transfers `path` without dying, tried in a forked child.
+def _read_limit(path: Path) -> float:
+    return READ_LIMIT_S + READ_LIMIT_S_PER_MB * path.stat().st_size / 1e6
+
+
+def _trial_read(path: Path) -> str:
+    """How OpenCascade's read and transfer of `path` goes, tried in a forked child: "" when
+    it ends (an InputError included: the parent's own read raises it), "crashes" or "hangs".
 
     On some broken files (dangling references, mangled entities) its transfer dies with SIGSEGV,
-    which no exception handler can catch; the cost is reading the file twice. Without fork
-    (Windows) the file is trusted.
+    which no exception handler can catch, or never ends; the cost is reading the file twice.
+    Without fork (Windows) the file is trusted.
     """
     if not hasattr(os, "fork"):
-        return True
+        return ""
     pid = os.fork()
     if pid == 0:  # the child: a clean InputError is fine, the parent raises its own
         try:
@@ -278,8 +291,17 @@ def _survives(path: Path) -> bool:
             _build(path)
         finally:
             os._exit(0)
-    _, status = os.waitpid(pid, 0)
-    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    deadline, pause = time.monotonic() + _read_limit(path), 1e-3
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return "" if os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0 else "crashes"
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return "hangs"
+        time.sleep(pause)
+        pause = min(2 * pause, 0.05)
 
 
 def read_cad(path: str | os.PathLike[str]) -> CadModel:
@@ -290,9 +312,14 @@ def read_cad(path: str | os.PathLike[str]) -> CadModel:
         raise InputError(f"part file {path} does not exist", stage="part")
     if path.stat().st_size == 0:
         raise InputError(f"{path.name}: the file is empty", stage="part")
-    if not _survives(path):
+    trial = _trial_read(path)
+    if trial == "crashes":
         raise InputError(f"{path.name}: OpenCascade crashes reading this file (it is broken); "
                          "export it again", stage="part")
+    if trial == "hangs":
+        raise InputError(f"{path.name}: OpenCascade did not finish reading this file in "
+                         f"{_read_limit(path):.0f} s (it is likely broken); export it again",
+                         stage="part")
     return _build(path)
 
 
