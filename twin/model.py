@@ -273,6 +273,7 @@ class PartInfo:
     unit: str
     bounds: tuple[tuple[float, float, float], tuple[float, float, float]]
     sha256: str = ""
+    faces: str = "up"
 
     def __post_init__(self) -> None:
         lo, hi = frozen_array(self.bounds, (2, 3), "part bounds", MAX_COORDINATE)

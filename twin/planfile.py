@@ -35,7 +35,8 @@ def plan_to_dict(plan: Plan) -> dict[str, Any]:
     return {
         "schema": SCHEMA,
         "part": {"name": part.name, "source": part.source, "unit": part.unit,
-                 "bounds": [list(map(float, b)) for b in part.bounds], "sha256": part.sha256},
+                 "bounds": [list(map(float, b)) for b in part.bounds], "sha256": part.sha256,
+                 "faces": part.faces},
         "scanner": plan.scanner.to_dict(),
         "methods": {stage: {"name": m.name, "params": dict(m.params)}
                     for stage, m in plan.methods.items()},
@@ -115,7 +116,8 @@ def plan_from_dict(data: Mapping[str, Any]) -> Plan:
                         source=_text(_get(p, "source", "part"), "part source"),
                         unit=_text(_get(p, "unit", "part"), "part unit"),
                         bounds=_reals(_get(p, "bounds", "part"), "part bounds"),
-                        sha256=_text(p.get("sha256", ""), "part sha256"))
+                        sha256=_text(p.get("sha256", ""), "part sha256"),
+                        faces=_text(p.get("faces", "up"), "part faces"))
         scanner = ScannerSpec.from_dict(_get(data, "scanner", "plan"))
         methods_data = _get(data, "methods", "plan")
         if not isinstance(methods_data, Mapping) or not all(

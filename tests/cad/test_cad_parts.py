@@ -252,3 +252,18 @@ def test_flipped_face_orientations_are_fixed_by_orientation(tmp_path):
     (top,) = part.chosen
     assert part.model.faces[top].normal[2] == pytest.approx(1.0)
     assert np.all(part.section(0.02).normals(T)[:, 2] > 0.999)
+
+
+def test_a_plan_of_chosen_faces_is_simulated_on_those_faces(cad_files):
+    from twin.pipeline.simulate import plan_surface
+
+    path = cad_files["door-split"]
+    up = CadSurface.from_file(path)
+    assert len(up.chosen) == 2  # the top is split in two faces
+    one = str(up.chosen[1])
+    plan = plan_part(str(path), faces=one, methods={"sampler": "equal-arc"},
+                     params={"sampler": {"sections": 3, "points": 9}}).plan
+    assert plan.part.faces == one
+    again = plan_surface(plan)  # "up" would be both faces: another hash, refused
+    assert again.chosen == (int(one),) and again.sha256 == plan.part.sha256
+    assert up.faces == ",".join(map(str, up.chosen))

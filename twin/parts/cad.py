@@ -712,6 +712,11 @@ class CadSurface(Surface):
         self.unit = model.unit
         self._faces = [model.faces[i] for i in self.chosen]
 
+    @property
+    def faces(self) -> str:  # type: ignore[override]
+        """The chosen faces' indices: what `up` or `all` chose, held for a reload."""
+        return ",".join(map(str, self.chosen))
+
     @classmethod
     def from_file(cls, path: str | os.PathLike[str], faces: str = "up") -> CadSurface:
         model = read_cad(path)

@@ -62,4 +62,4 @@ def part_info(surface: Surface) -> PartInfo:
     """What a plan records of its part."""
     lo, hi = (tuple(float(c) for c in corner) for corner in surface.bounds)
     return PartInfo(name=surface.name, source=surface.source, unit=surface.unit,
-                    bounds=(lo, hi), sha256=surface.sha256)
+                    bounds=(lo, hi), sha256=surface.sha256, faces=surface.faces)

@@ -24,11 +24,14 @@ class Surface(ABC):
     name : the part's name.
     source : "builtin" or the file it came from.
     unit : the unit the part was given in ("mm" or "m"); geometry itself is always metres.
+    faces : which of a file's faces are scanned, as `load_part` takes it ("up", "all", or
+        face indices such as "0,3,5"), so that the same faces can be loaded again.
     """
 
     name: str
     source: str
     unit: str = "m"
+    faces: str = "up"
 
     @property
     @abstractmethod

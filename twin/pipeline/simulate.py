@@ -94,7 +94,7 @@ def plan_surface(plan: Plan) -> Surface:
 
     part = plan.part
     surface = (load_part(part.name) if part.source == "builtin"
-               else load_part(part.source, unit=part.unit))
+               else load_part(part.source, unit=part.unit, faces=part.faces))
     if part.sha256 and surface.sha256 != part.sha256:
         raise InputError(f"part {part.name} ({part.source}) is not the geometry the plan was "
                          "made for (its content hash differs); re-run 'twin plan'",
