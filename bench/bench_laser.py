@@ -115,15 +115,19 @@ def bench_caster(name: str, params: dict, scene: Scene, frames: np.ndarray,
     """One row: the emulation's fastest of `repeat` runs, its raw calls the fastest replay."""
     caster = default_host().create("raycasters", name, params).with_scene(scene)
     caster.cast(frames[:1, :3, 3], np.array([[0.0, 0.0, -1.0]]), 1.0)  # build the BVH
+    # One recorded run gives the rays (the same in every run) and the time inside the caster;
+    # the emulation is timed without the recording, which keeps every batch's rays alive (a
+    # few hundred MB the emulation itself frees batch by batch).
+    recording = Recording(inner=caster).with_scene(scene)
+    emulate_detailed(frames, optics, recording, np.random.default_rng(0), targets=[PART_BODY])
     best = None
     for _ in range(repeat):
-        recording = Recording(inner=caster).with_scene(scene)
         start, cpu = time.perf_counter(), time.process_time()
-        result = emulate_detailed(frames, optics, recording, np.random.default_rng(0),
+        result = emulate_detailed(frames, optics, caster, np.random.default_rng(0),
                                   targets=[PART_BODY])
-        run = (time.perf_counter() - start, time.process_time() - cpu, recording, result)
+        run = (time.perf_counter() - start, time.process_time() - cpu, result)
         best = run if best is None or run[0] < best[0] else best
-    wall, cpu, recording, result = best
+    wall, cpu, result = best
     rays = sum(len(c[1]) for c in recording.calls)
     in_caster = sum(c[4] for c in recording.calls)
     raw = min(raw_seconds(name, caster, recording.calls) for _ in range(repeat))
@@ -188,7 +192,8 @@ def main() -> None:
           f"{'emu Mr/s':>9} {'raw/emu':>7} {'caster s':>8} {'raw/cst':>7} {'realtime':>10} "
           f"{'cpu s':>7} {'points':>9}")
     print("(raw: the library call alone on the recorded rays; emu: the whole emulation; "
-          "caster: time inside the caster's calls during it (summed over threads); realtime: "
+          "caster: time inside the caster's calls during a recorded run of it (summed over "
+          "threads); realtime: "
           "scan time / emulation wall time; cpu: the emulation's CPU time, all threads)")
     rows = [("embree", {"threads": 1}), ("embree", {"threads": 2})]
     for name, params in rows + ([] if args.no_pybullet else [("pybullet", {"threads": 0})]):
