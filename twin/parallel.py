@@ -103,7 +103,12 @@ def fork_rows(fn: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.nd
 
 def _fork(fn: Callable[[T], R], share: list[T]) -> tuple[int, int]:
     read, write = os.pipe()
-    pid = os.fork()
+    try:
+        pid = os.fork()
+    except OSError:
+        os.close(read)
+        os.close(write)
+        raise
     if pid:
         os.close(write)
         return pid, read
