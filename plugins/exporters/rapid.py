@@ -43,6 +43,7 @@ from twin.fileio import atomic_write_text
 from twin.geometry.quaternion import matrix_to_quaternion
 from twin.hookspecs import hookimpl
 from twin.model import Plan
+from twin.pipeline.simulate import problems
 from twin.robot import opw
 from twin.robot.cell import Cell, default_cell, format_pose
 from twin.robot.robots import SCANNER_HOUSING, SCANNER_MASS, SCANNER_MOUNT_LENGTH
@@ -111,8 +112,9 @@ class RapidExporter(Exporter):
         cell = context.get("cell") or default_cell()
         if not report["ok"]:
             raise PlanningError(f"not written: with the part at {report['part_pose']} the "
-                                f"simulation finds {_problems(report)}; run 'twin simulate' "
-                                "for the diagnosis or move the part with --part-pose",
+                                f"simulation finds {' and '.join(problems(report).values())}; "
+                                "run 'twin simulate' for the diagnosis or move the part with "
+                                "--part-pose",
                                 stage="export", component=self.name)
         return atomic_write_text(out, self.module_text(plan, cell, trajectory.viewpoint_q))
 
@@ -184,23 +186,6 @@ class RapidExporter(Exporter):
     @staticmethod
     def _move(kind: str, viewpoint: int, speed: str, zone: str) -> str:
         return f"{kind} {_target_name(viewpoint)}, {speed}, {zone}, {TOOL} \\WObj:={WOBJ};"
-
-
-def _problems(report: dict[str, Any]) -> str:
-    """'2 unreachable pose(s) (out of reach) and 1 collision run(s) (scanner / link_1, worst
-    -92.1 mm)' from a twin.report/1."""
-    found = []
-    if report["unreachable"]:
-        reasons = sorted({u["reason"] for u in report["unreachable"]})
-        found.append(f"{len(report['unreachable'])} unreachable pose(s) or run(s) of samples "
-                     f"({', '.join(reasons)})")
-    if report["collisions"]:
-        worst = min(report["collisions"], key=lambda e: e["min_clearance_mm"])
-        found.append(f"{len(report['collisions'])} collision run(s) (worst "
-                     f"{' / '.join(worst['bodies'])}, clearance {worst['min_clearance_mm']} mm)")
-    if report["unplanned_transits"]:
-        found.append(f"{len(report['unplanned_transits'])} transit(s) it cannot plan")
-    return " and ".join(found)
 
 
 @hookimpl

@@ -182,14 +182,14 @@ def _fill_simulation(row: _Row, report: dict[str, Any]) -> None:
     row.values.update(measuring_time_s=round(report["cycle_time_s"], 3),
                       reachable_pct=round(100.0 * report["reachable_fraction"], 2),
                       collisions=len(report["collisions"]))
-    bad = report["unreachable"]
-    if bad or report.get("unplanned_transits"):
-        first = bad[0]["reason"] if bad else "transit not planned"
-        row.flag("unreachable", f"{len(bad)} unreachable pose(s)/run(s), first: {first}")
-    if report["collisions"]:
-        event = report["collisions"][0]
-        row.flag("collision", f"{len(report['collisions'])} collision(s), first "
-                              f"{event['bodies'][0]}/{event['bodies'][1]}")
+    from ..pipeline.simulate import problems
+
+    found = problems(report)
+    where = [found[kind] for kind in ("unreachable", "transit") if kind in found]
+    if where:
+        row.flag("unreachable", " and ".join(where))
+    if "collision" in found:
+        row.flag("collision", found["collision"])
 
 
 def _fill_laser(row: _Row, report: dict[str, Any]) -> None:

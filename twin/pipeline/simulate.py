@@ -102,6 +102,26 @@ def plan_surface(plan: Plan) -> Surface:
     return surface
 
 
+def problems(report: dict[str, Any]) -> dict[str, str]:
+    """What a twin.report/1 found wrong, one phrase per kind ("unreachable", "collision",
+    "transit"), in that order; empty when the plan flew cleanly. The words every command uses
+    for a plan the twin could not fly (the program exporter's refusal, a matrix row's reason).
+    """
+    found = {}
+    if report["unreachable"]:
+        reasons = sorted({u["reason"] for u in report["unreachable"]})
+        found["unreachable"] = (f"{len(report['unreachable'])} unreachable pose(s) or run(s) "
+                                f"of samples ({', '.join(reasons)})")
+    if report["collisions"]:
+        worst = min(report["collisions"], key=lambda e: e["min_clearance_mm"])
+        found["collision"] = (f"{len(report['collisions'])} collision run(s) (worst "
+                              f"{' / '.join(worst['bodies'])}, clearance "
+                              f"{worst['min_clearance_mm']} mm)")
+    if report["unplanned_transits"]:
+        found["transit"] = f"{len(report['unplanned_transits'])} transit(s) it cannot plan"
+    return found
+
+
 def simulate(plan: Plan, surface: Surface, cell: Cell, *, margin: float = DEFAULT_MARGIN,
              dt: float = 0.004, settings: MotionSettings | None = None, gui: bool = False,
              emulate_scan: ScanHook | None = None) -> SimulationResult:
