@@ -28,6 +28,8 @@ from twin.parts.load import load_part
 from twin.registry import default_host
 from twin.scanners import resolve_scanner
 
+from .timing import least
+
 SPEED = 0.05
 
 
@@ -112,7 +114,8 @@ def raw_seconds(name: str, caster: SceneRayCaster, calls: list) -> float:
 
 def bench_caster(name: str, params: dict, scene: Scene, frames: np.ndarray,
                  optics: ScannerOptics, repeat: int) -> None:
-    """One row: the emulation's fastest of `repeat` runs, its raw calls the fastest replay."""
+    """One row: the emulation's least wall and CPU time of `repeat` runs, its raw calls the
+    fastest replay."""
     caster = default_host().create("raycasters", name, params).with_scene(scene)
     caster.cast(frames[:1, :3, 3], np.array([[0.0, 0.0, -1.0]]), 1.0)  # build the BVH
     # One recorded run gives the rays (the same in every run) and the time inside the caster;
@@ -120,14 +123,8 @@ def bench_caster(name: str, params: dict, scene: Scene, frames: np.ndarray,
     # few hundred MB the emulation itself frees batch by batch).
     recording = Recording(inner=caster).with_scene(scene)
     emulate_detailed(frames, optics, recording, np.random.default_rng(0), targets=[PART_BODY])
-    best = None
-    for _ in range(repeat):
-        start, cpu = time.perf_counter(), time.process_time()
-        result = emulate_detailed(frames, optics, caster, np.random.default_rng(0),
-                                  targets=[PART_BODY])
-        run = (time.perf_counter() - start, time.process_time() - cpu, result)
-        best = run if best is None or run[0] < best[0] else best
-    wall, cpu, result = best
+    cpu, wall, result = least(lambda: emulate_detailed(
+        frames, optics, caster, np.random.default_rng(0), targets=[PART_BODY]), repeat)
     rays = sum(len(c[1]) for c in recording.calls)
     in_caster = sum(c[4] for c in recording.calls)
     raw = min(raw_seconds(name, caster, recording.calls) for _ in range(repeat))

@@ -96,7 +96,7 @@ def fork_rows(fn: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.nd
     """fn(rows) for an fn that treats each row alone (a row's result depends on no other row):
     rows (m, ...) split into one block per worker, the blocks' results (m, ...) concatenated."""
     n = min(_WORKERS.get(), len(rows))
-    if n <= 1 or not hasattr(os, "fork"):
+    if n <= 1:
         return fn(rows)
     return np.concatenate(fork_map(fn, np.array_split(rows, n)))
 

@@ -159,13 +159,13 @@ class _SectionPlanner:
                                 centre + 0.9 * (polygon - centre)])
         order = np.argsort(np.linalg.norm(candidates - target, axis=1), kind="stable")
         sec = self.section
-        R = scanner_rotation(sec.normal, sec.normals[idx])
+        points, normals = sec.points[idx], sec.normals[idx]
+        R = scanner_rotation(sec.normal, normals)
         positions = sec.origin + candidates[order] @ self.basis
         # the nearest candidate mostly serves them all, and the cheap check can say so
-        if met_without_slack(self.scanner, positions[0], R[:, 2], sec.points[idx],
-                             sec.normals[idx]).all():
+        if met_without_slack(self.scanner, positions[0], R[:, 2], points, normals).all():
             return positions[0]
-        ok = view_constraints(self.scanner, positions, R, sec.points[idx], sec.normals[idx])["ok"]
+        ok = view_constraints(self.scanner, positions, R, points, normals)["ok"]
         feasible = np.flatnonzero(ok.all(axis=1))
         return positions[feasible[0]] if len(feasible) else None
 
@@ -213,6 +213,7 @@ class _SectionPlanner:
         z -= (z @ sec.normal)[:, None] * sec.normal
         length = np.linalg.norm(z, axis=1)
         # normals that nearly cancel are left to position, where scanner_rotation refuses them
+        # (below 1e-9 there; this screen stays well clear of that edge)
         usable = length > 1e-6
         bisector = z / np.maximum(length, 1e-12)[:, None]
         outside = np.arange(len(idx)) >= sizes[:, None]  # (t, members): not in the trial
@@ -232,9 +233,10 @@ class _SectionPlanner:
             passed[rows] = serves_all(target[rows], rows)
         return passed
 
-    def grown(self, members: list[int]) -> int:
-        """How many of `members` (seeable points, a new group's first one first) greedy growth
-        puts in the group; 0 when no position sees the first.
+    def grown(self, members: list[int]) -> list[plane2d.Ring]:
+        """The regions of the group greedy growth makes of `members` (seeable points, a new
+        group's first one first), one per leading run of members it takes: as many as the
+        group has points, none when no position sees the first.
 
         Growth mostly goes on, so trials are built ahead in blocks, doubling, and screened
         at once; only the trials the screen leaves open go to `position`.
@@ -255,9 +257,9 @@ class _SectionPlanner:
                 passed = self.screen(members[:len(regions)], regions[first:])
                 for j in np.flatnonzero(~passed).tolist():
                     if self.position(members[:first + j + 1], regions[first + j]) is None:
-                        return first + j
+                        return regions[:first + j]
             if vanished or len(regions) == len(members):
-                return len(regions)
+                return regions
             block *= 2
 
     def grow(self) -> list[tuple[list[int], np.ndarray]]:
@@ -271,10 +273,11 @@ class _SectionPlanner:
         groups: list[tuple[list[int], np.ndarray]] = []
         start = 0
         while start < len(seeable):
-            size = self.grown(seeable[start:])
+            regions = self.grown(seeable[start:])
+            size = len(regions)
             if size:
                 group = seeable[start:start + size]
-                groups.append((group, self.position(group, self.region(group))))
+                groups.append((group, self.position(group, regions[-1])))
             else:
                 self.unseen.append(seeable[start])
             start += max(size, 1)

@@ -109,13 +109,6 @@ class EmbreeCaster(SceneRayCaster):
         distance[prim < 0] = np.inf
         return prim, distance
 
-    def cast(self, origins: np.ndarray, directions: np.ndarray,
-             max_distance: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # Without the normals `intersect` adds (a quarter of its time): first_hits makes them
-        # only when asked.
-        distance, body, _ = self.first_hits(origins, directions, max_distance)
-        return distance, body
-
     def first_hits(self, origins: np.ndarray, directions: np.ndarray,
                    max_distance: float | np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, Callable[[Any], np.ndarray]]:

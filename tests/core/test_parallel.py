@@ -112,11 +112,14 @@ def test_sampling_and_evaluation_are_unchanged_when_spread(sampler):
     assert spread_stats == reconstruction_error(surface, serial)
 
 
-def test_twin_plan_writes_the_same_plan_on_any_number_of_workers(tmp_path, default_plan_dir):
-    out = tmp_path / "one"
-    result = run_twin("plan", "--out", str(out), env={"TWIN_WORKERS": "1"})
-    assert result.returncode == 0, result.stderr
-    assert (out / "plan.json").read_bytes() == (default_plan_dir / "plan.json").read_bytes()
+def test_twin_plan_writes_the_same_plan_on_any_number_of_workers(tmp_path):
+    plans = []
+    for workers in ("1", "3"):  # 3 whatever the machine's cores, so the spread always happens
+        out = tmp_path / workers
+        result = run_twin("plan", "--out", str(out), env={"TWIN_WORKERS": workers})
+        assert result.returncode == 0, result.stderr
+        plans.append((out / "plan.json").read_bytes())
+    assert plans[0] == plans[1]
 
 
 @pytest.mark.parametrize("value", ["0", "two", "-1", "1.5"])

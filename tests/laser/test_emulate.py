@@ -193,7 +193,8 @@ def test_batches_and_workers_do_not_change_the_emulation(host):
             np.testing.assert_array_equal(getattr(run.cloud, key), getattr(runs[0].cloud, key))
         np.testing.assert_array_equal(run.face_z, runs[0].face_z)
         assert (run.rays, run.lost) == (runs[0].rays, runs[0].lost)
-    assert runs[0].lost["laser_blocked"] == 0 and runs[0].lost["miss"] > 0
+    # the wall hides points from the cameras: the per-batch camera path counts them
+    assert runs[0].lost["camera"] > 0 and runs[0].lost["miss"] > 0
     # On the plate a point's face height is the plate's (zero, to single-precision casting),
     # whatever the noise moved the point by.
     np.testing.assert_allclose(runs[0].face_z, 0.0, atol=1e-6)

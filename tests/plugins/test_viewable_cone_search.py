@@ -11,7 +11,7 @@ from twin.geometry import plane2d
 from twin.geometry.constraints import met_without_slack, view_constraints
 from twin.model import ScannerSpec, Section
 from twin.pipeline.attitude import scanner_rotation
-from twin_plugins.planners.viewable_cone import ViewableCone, _SectionPlanner
+from twin_plugins.planners.viewable_cone import ViewableCone, _SectionPlanner, _vanished
 
 SCANNERS = [ScannerSpec("wide", near=0.175, far=0.425, fov_deg=49.2, max_incidence_deg=60.0),
             ScannerSpec("narrow", near=0.1, far=0.3, fov_deg=20.0, max_incidence_deg=35.0)]
@@ -112,7 +112,7 @@ def test_screen_passes_only_trials_position_accepts(seed, n, width, bumps, lean_
     regions = []
     for k in range(1, len(members) + 1):
         region = sp.region(members[:k])
-        if len(region) < 3 or plane2d.area(region) <= 1e-12:
+        if _vanished(region):
             break
         regions.append(region)
     if not regions:

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .maps import MM, save_figure
+from .maps import MM, column_bounds, save_figure
 
 DEFAULT_RADIUS = 1e-3
 # Faces steeper than ~84 deg from +Z (walls, the solid's sides and bottom) are not "scanned".
@@ -187,9 +187,7 @@ class VoxelGrid:
     @classmethod
     def around(cls, points: np.ndarray, edge: float, margin: int) -> VoxelGrid:
         """A grid over the box of `points` (n, 3) widened by `margin` voxels on every side."""
-        # Column by column: a reduction along the rows of an (n, 3) array is eight times slower.
-        lo = np.array([points[:, j].min() for j in range(3)])
-        hi = np.array([points[:, j].max() for j in range(3)])
+        lo, hi = column_bounds(points)
         origin = lo - margin * edge
         extent = hi + margin * edge - origin
         return cls(origin, edge, np.floor(extent / edge).astype(np.int64) + 1)

@@ -33,7 +33,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .maps import MM, new_figure, raster_mean, save_figure, xy_bounds
+from .maps import MM, column_bounds, new_figure, raster_mean, save_figure
 
 if TYPE_CHECKING:
     from ..laser.raycast import SceneRayCaster
@@ -111,7 +111,7 @@ def _near_cells(points_xy: np.ndarray, xy: np.ndarray, radius: float) -> np.ndar
     them is a few percent of the cloud's."""
     if len(points_xy) == 0:
         return np.zeros(0, dtype=int)
-    lo, hi = xy_bounds(points_xy, xy)
+    lo, hi = column_bounds(points_xy, xy)
     lo = lo - 2 * radius
     span = int(np.ceil((hi[1] - lo[1]) / radius)) + 3
 

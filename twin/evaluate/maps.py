@@ -19,11 +19,12 @@ MAP_PIXELS = 700
 
 
 
-def xy_bounds(*xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """xy : arrays (n_i, 2) -> (2,) lowest and (2,) highest x, y over all of them."""
-    # Column by column: a reduction along the rows of an (n, 2) view is ten times slower.
-    lo = np.array([min(a[:, j].min() for a in xy) for j in (0, 1)])
-    hi = np.array([max(a[:, j].max() for a in xy) for j in (0, 1)])
+def column_bounds(*arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """arrays (n_i, d) -> (d,) lowest and (d,) highest of each column over all of them."""
+    # Column by column: a reduction along the rows of an (n, d) view is ten times slower.
+    columns = range(arrays[0].shape[1])
+    lo = np.array([min(a[:, j].min() for a in arrays) for j in columns])
+    hi = np.array([max(a[:, j].max() for a in arrays) for j in columns])
     return lo, hi
 
 def raster_mean(xy: np.ndarray, values: np.ndarray, min_pixel: float = 0.0,
@@ -36,7 +37,7 @@ def raster_mean(xy: np.ndarray, values: np.ndarray, min_pixel: float = 0.0,
     Returns the image (ny, nx) float (NaN where no value fell) and its extent in mm
     [xmin, xmax, ymin, ymax] for imshow.
     """
-    lo, hi = xy_bounds(xy)
+    lo, hi = column_bounds(xy)
     size = max(float(np.max(hi - lo)) / pixels, min_pixel, 1e-9)
     nx, ny = (max(int(np.ceil((h - low) / size)), 1) for low, h in zip(lo, hi, strict=True))
     edges = [np.linspace(lo[0], lo[0] + nx * size, nx + 1),

@@ -87,13 +87,6 @@ class Cloud:
     def empty(cls) -> Cloud:
         return cls(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=int))
 
-    @classmethod
-    def concatenate(cls, clouds: list[Cloud]) -> Cloud:
-        if not clouds:
-            return cls.empty()
-        return cls(*(np.concatenate([getattr(c, k) for c in clouds])
-                     for k in ("points", "normals", "incidence", "frame")))
-
 
 def _dtype() -> np.dtype:
     return np.dtype([(name, np_type) for name, _, np_type in _PROPERTIES])

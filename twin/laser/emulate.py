@@ -394,8 +394,6 @@ def emulate_detailed(frames_T: np.ndarray, scanner: ScannerSpec | ScannerOptics,
                                              where=nz != 0), out=face_z[at])
         filled, rays = at.stop, rays + chunk.rays
         lost = {key: lost[key] + chunk.lost[key] for key in LOSSES}
-    if len(starts) == 1:
-        return Emulation(Cloud.empty(), 0, 0, lost)
     for arr in (points, normals, incidence, frame, face_z):
         # In place (realloc): these arrays own their memory and no view of them is left.
         arr.resize((filled, *arr.shape[1:]), refcheck=False)

@@ -146,7 +146,8 @@ class SceneRayCaster(RayCaster):
 
     def cast(self, origins: np.ndarray, directions: np.ndarray,
              max_distance: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        distance, body, _ = self.intersect(origins, directions, max_distance)
+        # Through first_hits: a caster that can leave the normals out then does so here too.
+        distance, body, _ = self.first_hits(origins, directions, max_distance)
         return distance, body
 
     def first_hits(self, origins: np.ndarray, directions: np.ndarray,

@@ -174,6 +174,7 @@ def _rigid_root(link: int, parents: dict[int, int], fixed: set[int]) -> int:
 
 def _pose(T: np.ndarray) -> tuple[list[float], list[float]]:
     """(4, 4) -> PyBullet position and quaternion xyzw."""
+    T = np.asarray(T, dtype=float)
     q = wxyz_to_xyzw(matrix_to_quaternion(T[:3, :3]))
     return [float(x) for x in T[:3, 3]], [float(x) for x in q]
 
@@ -293,16 +294,16 @@ class World:
                                           indices=faces.ravel().tolist(),
                                           rgbaColor=[0.8, 0.7, 0.5, 1.0], physicsClientId=cid)
         # Every helper body shares the part's pose: converted to PyBullet's once, not per tile.
-        self._part_pose = _pose(np.asarray(self.cell.base_T_part, dtype=float))
-        part = self._add_body(PART, shape, visual, self._part_pose)
+        pose = _pose(self.cell.base_T_part)
+        part = self._add_body(PART, shape, visual, pose)
         # Clearance queries do not use `part`: a concave mesh query tests every triangle in the
         # link's bounding box (tens of ms on a fine mesh) and is only reliable within a small
         # search distance. They use a hierarchy instead: the part's bounding box (an exact,
         # cheap distance bound), then tiles of the mesh with their own boxes. Group 0 keeps
         # these helpers out of rays and contacts; getClosestPoints ignores groups.
-        self._part_box = self._add_helper(self._box_shape(vertices))
-        self._tiles = [(self._add_helper(self._mesh_shape(v, f)),
-                        self._add_helper(self._box_shape(v)))
+        self._part_box = self._add_helper(self._box_shape(vertices), pose)
+        self._tiles = [(self._add_helper(self._mesh_shape(v, f), pose),
+                        self._add_helper(self._box_shape(v), pose))
                        for v, f in mesh_tiles(vertices, faces)]
         return part
 
@@ -340,8 +341,8 @@ class World:
                                        collisionFramePosition=(0.5 * (lo + hi)).tolist(),
                                        physicsClientId=self.client)
 
-    def _add_helper(self, shape: int) -> int:
-        body = self._add_body(PART, shape, -1, self._part_pose)
+    def _add_helper(self, shape: int, pose: tuple[list[float], list[float]]) -> int:
+        body = self._add_body(PART, shape, -1, pose)
         pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=self.client)
         return body
 
@@ -353,7 +354,7 @@ class World:
         if self.gui:
             visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half,
                                           rgbaColor=[0.45, 0.45, 0.5, 1.0], physicsClientId=cid)
-        return self._add_body(name, shape, visual, _pose(np.asarray(base_T_box, dtype=float)))
+        return self._add_body(name, shape, visual, _pose(base_T_box))
 
     def _self_collision_pairs(self, parents: dict[int, int], fixed: set[int]
                               ) -> tuple[list[tuple[int, int]], list[tuple[str, str]]]:
