@@ -5,19 +5,26 @@ wait on each other for the interpreter; forked children share the parent's loade
 components for free and send back only their results. Off by default, so that a library caller,
 or a matrix that already runs one plan per core, gets no extra processes: a command opts in with
 `spread_over`. Results are the same as `[fn(x) for x in items]`, in order, bit for bit.
+
+`fork_ahead` is the other shape of the same idea: one child forked early, while this process is
+small and has no threads, that gets ready (heavy imports) on another core and is handed its work
+when the inputs exist.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
+import queue
+import threading
 import traceback
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
 from itertools import pairwise
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -115,22 +122,28 @@ def _fork(fn: Callable[[T], R], share: list[T]) -> tuple[int, int]:
     try:  # the child: never returns into the parent's code
         os.close(read)
         _WORKERS.set(1)  # as for the parent's own share
-        with warnings.catch_warnings(record=True) as caught:
-            try:
-                outcome: object = [fn(x) for x in share]
-            except BaseException as exc:
-                exc.add_note("raised in a forked worker:\n" + traceback.format_exc())
-                outcome = exc
-        held = [(w.message, w.category, w.filename, w.lineno) for w in caught]
-        try:
-            data = pickle.dumps((outcome, held))
-        except Exception as exc:  # an unpicklable result or exception: its text still travels
-            data = pickle.dumps((RuntimeError(f"a forked worker's outcome cannot be sent back: "
-                                              f"{type(exc).__name__}: {exc}"), held))
-        with os.fdopen(write, "wb") as pipe:
-            pipe.write(data)
+        _send_back(write, lambda: [fn(x) for x in share])
     finally:
         os._exit(0)
+
+
+def _send_back(fd: int, work: Callable[[], list]) -> None:
+    """In a child: run `work` and write its results, or its exception, with the warnings it
+    issued, to `fd` for `_collect`."""
+    with warnings.catch_warnings(record=True) as caught:
+        try:
+            outcome: object = work()
+        except BaseException as exc:
+            exc.add_note("raised in a forked worker:\n" + traceback.format_exc())
+            outcome = exc
+    held = [(w.message, w.category, w.filename, w.lineno) for w in caught]
+    try:
+        data = pickle.dumps((outcome, held))
+    except Exception as exc:  # an unpicklable result or exception: its text still travels
+        data = pickle.dumps((RuntimeError(f"a forked worker's outcome cannot be sent back: "
+                                          f"{type(exc).__name__}: {exc}"), held))
+    with os.fdopen(fd, "wb") as pipe:
+        pipe.write(data)
 
 
 def _collect(pid: int, fd: int) -> list | BaseException:
@@ -146,3 +159,108 @@ def _collect(pid: int, fd: int) -> list | BaseException:
     for message, category, filename, lineno in held:
         warnings.warn_explicit(message, category, filename, lineno)
     return outcome
+
+
+class Ahead:
+    """A child forked by `fork_ahead`: `submit` hands it a call (from any thread), run there in
+    the order given; `results` waits for their results. Without a child the calls run here, in
+    `results`."""
+
+    def __init__(self, prepare: Callable[[], object]) -> None:
+        self._pid: int | None = None
+        self._jobs: Any = None
+        self._done = -1
+        self._queued: list[tuple[Callable, tuple]] = []
+        self._lock = threading.Lock()
+        if _WORKERS.get() <= 1 or not hasattr(os, "fork"):
+            return
+        jobs_read, jobs_write = os.pipe()
+        done_read, done_write = os.pipe()
+        pid = os.fork()
+        if pid == 0:
+            try:
+                os.close(jobs_write)
+                os.close(done_read)
+                _WORKERS.set(1)
+                _serve(prepare, jobs_read, done_write)
+            finally:
+                os._exit(0)
+        os.close(jobs_read)
+        os.close(done_write)
+        self._pid, self._jobs, self._done = pid, os.fdopen(jobs_write, "wb"), done_read
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> None:
+        """Queue fn(*args); with a child, fn and args must pickle."""
+        with self._lock:
+            if self._pid is None:
+                self._queued.append((fn, args))
+            elif self._jobs is not None:
+                try:
+                    pickle.dump((fn, args), self._jobs)
+                    self._jobs.flush()
+                except BrokenPipeError:  # the child has ended: `results` tells why
+                    self._jobs = None
+
+    def results(self) -> list:
+        """The submitted calls' results, in order; the first call's exception is raised here."""
+        with self._lock:
+            if self._pid is None:
+                queued, self._queued = self._queued, []
+                return [fn(*args) for fn, args in queued]
+            if self._jobs is not None:
+                with contextlib.suppress(BrokenPipeError):
+                    self._jobs.close()
+                self._jobs = None
+            pid, self._pid = self._pid, None
+        outcome = _collect(pid, self._done)
+        if isinstance(outcome, BaseException):
+            raise outcome
+        return outcome
+
+    def __enter__(self) -> Ahead:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pid is not None:  # left early: the child is still reaped, its work dropped
+            with contextlib.suppress(BaseException):
+                self.results()
+
+
+def fork_ahead(prepare: Callable[[], object] = lambda: None) -> Ahead:
+    """Fork a child now that runs `prepare` (imports, say) at once and then the calls given to
+    `submit`; used as a context manager, so that the child is always reaped.
+
+    Fork before starting threads: a child forked beside running threads may inherit a lock one
+    of them held. Off, like `fork_map`, outside `spread_over`: then the calls run in `results`,
+    in the thread that asks for them.
+    """
+    return Ahead(prepare)
+
+
+def _serve(prepare: Callable[[], object], jobs_fd: int, done_fd: int) -> None:
+    """The child of `fork_ahead`. A reader thread takes each call as it comes, so the parent's
+    `submit` never waits for the child to finish an earlier one."""
+    inbox: queue.Queue = queue.Queue()
+
+    def read() -> None:
+        with os.fdopen(jobs_fd, "rb") as jobs:
+            while True:
+                try:
+                    inbox.put(pickle.load(jobs))
+                except EOFError:
+                    break
+        inbox.put(None)
+
+    threading.Thread(target=read, daemon=True).start()
+    # A failed preparation is not reported: the call that needs it fails again, with its error.
+    with contextlib.suppress(Exception):
+        prepare()
+
+    def work() -> list:
+        results = []
+        while (job := inbox.get()) is not None:
+            fn, args = job
+            results.append(fn(*args))
+        return results
+
+    _send_back(done_fd, work)

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from twin.evaluate.reconstruction import reconstruction_error
-from twin.parallel import fork_map, fork_rows, spread_over
+from twin.parallel import fork_ahead, fork_map, fork_rows, spread_over
 from twin.parts.builtin import load_builtin
 from twin.registry import default_host
 
@@ -84,6 +84,67 @@ def test_a_childs_warnings_are_issued_here():
         warnings.simplefilter("always")
         assert fork_map(warns, [1, 2]) == [1, 2]
     assert sorted(str(w.message) for w in caught) == ["careful with 1", "careful with 2"]
+
+
+_PREPARED: list[str] = []
+
+
+def _prepare() -> None:
+    _PREPARED.append("ready")
+
+
+def _where_and_state(x):
+    return os.getpid(), list(_PREPARED), x
+
+
+def test_fork_ahead_runs_the_calls_in_order_in_its_prepared_child():
+    with spread_over(2), fork_ahead(_prepare) as ahead:
+        for x in range(4):
+            ahead.submit(_where_and_state, x)
+        found = ahead.results()
+    assert [x for _, _, x in found] == [0, 1, 2, 3]
+    assert {pid for pid, _, _ in found} - {os.getpid()} == {found[0][0]}  # one child
+    assert all(state == ["ready"] for _, state, _ in found)
+    assert _PREPARED == []  # prepared there, not here
+
+
+def test_fork_ahead_off_runs_the_calls_here_when_their_results_are_asked_for():
+    ran = []
+    with fork_ahead(_prepare) as ahead:
+        ahead.submit(ran.append, 7)
+        assert ran == []
+        assert ahead.results() == [None]
+    assert ran == [7]
+    assert _PREPARED == []
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_fork_ahead_raises_the_first_failing_call_and_takes_what_follows(workers):
+    big = np.zeros(4_000_000)  # far beyond a pipe's buffer: a child that stopped reading hangs
+    with spread_over(workers), fork_ahead() as ahead:
+        ahead.submit(_fails_on_odd, 2)
+        ahead.submit(_fails_on_odd, 3)
+        for _ in range(3):
+            ahead.submit(np.sum, big)
+        with pytest.raises(Odd, match="item 3") as info:
+            ahead.results()
+    assert workers == 1 or any("forked worker" in n for n in info.value.__notes__)
+
+
+def test_fork_ahead_reports_a_killed_child_and_reaps_one_left_early():
+    with spread_over(2), fork_ahead() as ahead:
+        ahead.submit(_kill_self)
+        with pytest.raises(RuntimeError, match="killed by signal 9"):
+            ahead.results()
+    with pytest.raises(KeyError), spread_over(2), fork_ahead() as ahead:
+        pid = ahead._pid
+        raise KeyError("left early")
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)  # already reaped
+
+
+def _kill_self():
+    os.kill(os.getpid(), signal.SIGKILL)
 
 
 def test_fork_rows_is_the_whole_call_bit_for_bit():

@@ -7,8 +7,9 @@ import pytest
 from laser.laser_scenes import PART, make_caster, plate, scanner_spec, scene_of, sweep_frames, wavy
 
 from twin.errors import InputError
-from twin.evaluate.coverage import coverage, coverage_map_png, coverage_of
-from twin.evaluate.deviation import CmmLines, deviation, deviation_map_png
+from twin.evaluate.coverage import coverage, coverage_map, coverage_of
+from twin.evaluate.deviation import CmmLines, deviation, deviation_map
+from twin.evaluate.maps import draw_map
 from twin.laser.emulate import emulate
 
 
@@ -49,7 +50,10 @@ def test_coverage_of_a_fully_and_a_half_swept_plate(host, tmp_path):
     assert region.bbox_mm[1][1] == pytest.approx(200.0, abs=1e-6)
     report = part.to_report()
     assert report["uncovered_regions_total"] == len(part.regions)
-    png = coverage_map_png(part, tmp_path / "coverage.png")
+    view = coverage_map(part)
+    assert np.nanmean(view.image) == pytest.approx(0.5, abs=0.02)
+    assert view.boxes == ((*region.bbox_mm[0][:2], *region.bbox_mm[1][:2]),)
+    png = draw_map(view, tmp_path / "coverage.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -88,7 +92,11 @@ def test_deviation_of_a_noiseless_scan_is_zero(host, tmp_path, fit):
     assert report["max_deviation_mm"] <= 2e-4
     assert report["deviation_cloud"]["max_deviation_mm"] <= 2e-4
     assert report["deviation_cloud_normal"]["max_deviation_mm"] <= 2e-4
-    png = deviation_map_png(dev, cloud.points, tmp_path / "deviation.png")
+    view = deviation_map(dev, cloud.points)
+    assert len(view.lines) == 10 and sum(map(len, view.lines)) == 400
+    assert np.nanmax(np.abs(view.image)) <= 2e-4 and view.vmax <= 2e-4
+    assert view.crosses is not None and len(view.crosses) == 0
+    png = draw_map(view, tmp_path / "deviation.png")
     assert png.stat().st_size > 1000
 
 

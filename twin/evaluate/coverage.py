@@ -12,14 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from itertools import pairwise
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .maps import MM, column_bounds, save_figure
+from .maps import MM, TopView, column_bounds, raster_mean
 
 DEFAULT_RADIUS = 1e-3
 # Faces steeper than ~84 deg from +Z (walls, the solid's sides and bottom) are not "scanned".
@@ -349,27 +348,14 @@ def coverage(mesh: Any, points: np.ndarray, radius: float = DEFAULT_RADIUS,
     return coverage_of(scanned_surface(mesh, radius, min_normal_z), points)
 
 
-def coverage_map_png(cov: Coverage, path: str | Path, title: str = "",
-                     max_regions: int = 10) -> Path:
+def coverage_map(cov: Coverage, title: str = "", max_regions: int = 10) -> TopView:
     """A top view of the scanned surface, covered in green and uncovered in red, with the
     largest uncovered regions boxed and numbered as in the report."""
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Rectangle
-
-    from .maps import new_figure, raster_mean
-
     image, extent = raster_mean(cov.centroids[:, :2], cov.covered.astype(float),
                                 min_pixel=1.5 * cov.radius)
-    fig, ax = new_figure(extent)
-    shown = ax.imshow(image, origin="lower", extent=extent, vmin=0, vmax=1,
-                      cmap=ListedColormap(["#d62728", "#f0b000", "#2ca02c"]),
-                      interpolation="nearest")
-    fig.colorbar(shown, ax=ax, label="covered share of the pixel", shrink=0.8)
-    for k, region in enumerate(cov.regions[:max_regions]):
-        (x0, y0, _), (x1, y1, _) = region.bbox_mm
-        ax.add_patch(Rectangle((x0, y0), max(x1 - x0, 0.5), max(y1 - y0, 0.5), fill=False,
-                               edgecolor="black", linewidth=0.8))
-        ax.annotate(str(k + 1), (x1, y1), fontsize=7)
-    ax.set_title(title or f"coverage {100 * cov.fraction:.2f} % (radius "
-                 f"{cov.radius / MM:g} mm), {len(cov.regions)} uncovered regions")
-    return save_figure(fig, path)
+    boxes = tuple((x0, y0, x1, y1) for (x0, y0, _), (x1, y1, _)
+                  in (region.bbox_mm for region in cov.regions[:max_regions]))
+    return TopView(image, extent, colours=("#d62728", "#f0b000", "#2ca02c"), vmin=0, vmax=1,
+                   label="covered share of the pixel", boxes=boxes,
+                   title=title or f"coverage {100 * cov.fraction:.2f} % (radius "
+                                  f"{cov.radius / MM:g} mm), {len(cov.regions)} uncovered regions")

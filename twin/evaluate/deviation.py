@@ -26,14 +26,13 @@ max_deviation is the largest |deviation|, std_deviation the standard deviation, 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from .maps import MM, column_bounds, new_figure, raster_mean, save_figure
+from .maps import MM, TopView, column_bounds, raster_mean
 
 if TYPE_CHECKING:
     from ..laser.raycast import SceneRayCaster
@@ -211,27 +210,22 @@ def deviation(points: np.ndarray, surface: Surface, reference: SceneRayCaster,
                      radius=radius)
 
 
-def deviation_map_png(dev: Deviation, points: np.ndarray, path: str | Path,
-                      title: str = "") -> Path:
+def deviation_map(dev: Deviation, points: np.ndarray, title: str = "") -> TopView:
     """The deviation over the part as a colour map with the CMM lines on it (cf. the paper's
-    Figure 17), in mm; the colour scale is symmetric, clipped at the 99.5th percentile."""
+    Figure 17), in mm; the colour scale is symmetric, clipped at the 99.5th percentile.
+
+    points : (n, 3) float, the cloud `dev` was measured on, m.
+    """
     ok = np.isfinite(dev.cloud)
     image, extent = raster_mean(points[ok, :2], dev.cloud[ok] / MM, min_pixel=0.8e-3)
     finite = np.abs(dev.cloud[ok]) / MM
     limit = float(np.percentile(finite, 99.5)) if len(finite) else 0.1
-    fig, ax = new_figure(extent)
-    shown = ax.imshow(image, origin="lower", extent=extent, cmap="RdBu_r", vmin=-limit,
-                      vmax=limit, interpolation="nearest")
-    fig.colorbar(shown, ax=ax, label="Z deviation from CAD (mm)", shrink=0.8)
-    for k in np.unique(dev.cmm_line):
-        seg = dev.cmm_xy[dev.cmm_line == k] / MM
-        ax.plot(seg[:, 0], seg[:, 1], color="black", linewidth=0.7)
     bad = np.isnan(dev.cmm)
-    if bad.any():
-        ax.plot(dev.cmm_xy[bad, 0] / MM, dev.cmm_xy[bad, 1] / MM, "x", color="magenta",
-                markersize=3, label="CMM point without a scan point")
-        ax.legend(loc="upper right", fontsize=7)
     s = stats_mm(dev.cmm)
-    ax.set_title(title or f"deviation at the CMM lines: max {s['max_deviation_mm']} mm, "
-                 f"std {s['std_deviation_mm']} mm ({dev.fit})")
-    return save_figure(fig, path)
+    return TopView(image, extent, colours="RdBu_r", vmin=-limit, vmax=limit,
+                   label="Z deviation from CAD (mm)",
+                   lines=tuple(dev.cmm_xy[dev.cmm_line == k] / MM
+                               for k in np.unique(dev.cmm_line)),
+                   crosses=dev.cmm_xy[bad] / MM, crosses_label="CMM point without a scan point",
+                   title=title or f"deviation at the CMM lines: max {s['max_deviation_mm']} mm, "
+                                  f"std {s['std_deviation_mm']} mm ({dev.fit})")

@@ -1,12 +1,16 @@
 """Top-view maps of the part (coverage, deviation) drawn with matplotlib, written atomically.
 
 Values are averaged into a pixel grid over the part's XY extent, so a map of millions of points
-costs one histogram, and axes are in millimetres as inspection reports show them.
+costs one histogram, and axes are in millimetres as inspection reports show them. A map is made
+in two steps: `TopView`, the pixels and what is drawn over them (numpy only), then `draw_map`
+(matplotlib). The view is small, so it can be drawn in another process (`twin simulate` draws
+its maps in a child prepared while the robot twin works).
 """
 
 from __future__ import annotations
 
 import io
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +20,61 @@ from ..fileio import atomic_write_bytes
 
 MM = 1e-3
 MAP_PIXELS = 700
+
+
+@dataclass(frozen=True, eq=False)
+class TopView:
+    """One map, ready to draw, in mm.
+
+    image : (ny, nx) float, NaN where no value fell; extent : [xmin, xmax, ymin, ymax] (imshow).
+    colours : a matplotlib colormap name, or a tuple of colours for a listed one.
+    boxes : (x0, y0, x1, y1) rectangles, numbered from 1 at their upper corner.
+    lines : polylines (k, 2) drawn in black. crosses : (m, 2) points marked with
+        `crosses_label` in a legend.
+    """
+
+    image: np.ndarray
+    extent: list[float]
+    colours: str | tuple[str, ...]
+    vmin: float
+    vmax: float
+    label: str
+    title: str
+    boxes: tuple[tuple[float, float, float, float], ...] = ()
+    lines: tuple[np.ndarray, ...] = ()
+    crosses: np.ndarray | None = None
+    crosses_label: str = ""
+
+
+def draw_map(view: TopView, path: str | Path) -> Path:
+    """Draw `view` and write it to `path` as PNG."""
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Rectangle
+
+    cmap = view.colours if isinstance(view.colours, str) else ListedColormap(list(view.colours))
+    fig, ax = new_figure(view.extent)
+    shown = ax.imshow(view.image, origin="lower", extent=view.extent, vmin=view.vmin,
+                      vmax=view.vmax, cmap=cmap, interpolation="nearest")
+    fig.colorbar(shown, ax=ax, label=view.label, shrink=0.8)
+    for k, (x0, y0, x1, y1) in enumerate(view.boxes):
+        ax.add_patch(Rectangle((x0, y0), max(x1 - x0, 0.5), max(y1 - y0, 0.5), fill=False,
+                               edgecolor="black", linewidth=0.8))
+        ax.annotate(str(k + 1), (x1, y1), fontsize=7)
+    for line in view.lines:
+        ax.plot(line[:, 0], line[:, 1], color="black", linewidth=0.7)
+    if view.crosses is not None and len(view.crosses):
+        ax.plot(view.crosses[:, 0], view.crosses[:, 1], "x", color="magenta", markersize=3,
+                label=view.crosses_label)
+        ax.legend(loc="upper right", fontsize=7)
+    ax.set_title(view.title)
+    return save_figure(fig, path)
+
+
+def prepare_matplotlib() -> None:
+    """Import what `draw_map` needs (about half a second), e.g. in a child ahead of its work."""
+    import matplotlib.colors
+    import matplotlib.figure
+    import matplotlib.patches  # noqa: F401
 
 
 

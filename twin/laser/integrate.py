@@ -34,11 +34,14 @@ from ..errors import InputError
 from ..evaluate.coverage import (
     DEFAULT_MIN_NORMAL_Z,
     DEFAULT_RADIUS,
-    coverage_map_png,
+    Coverage,
+    coverage_map,
     coverage_of,
     scanned_surface,
 )
-from ..evaluate.deviation import FITS, CmmLines, deviation, deviation_map_png
+from ..evaluate.deviation import FITS, CmmLines, deviation, deviation_map
+from ..evaluate.maps import draw_map, prepare_matplotlib
+from ..parallel import Ahead, fork_ahead
 from .cloud import write_ply
 from .emulate import Mover, emulate_detailed, frames_at, profile_times
 from .raycast import Scene, SceneBody, SceneRayCaster
@@ -251,11 +254,14 @@ def _static_caster(caster: SceneRayCaster, surface: Surface, cell: Cell) -> Scen
 class StaticPrep:
     """What the laser stage needs of the part and the cell whatever the trajectory, being made
     in threads: the scanned surface for coverage and the caster bound to the static scene
-    (futures of `scanned_surface` and `_static_caster`), and that caster unbound."""
+    (futures of `scanned_surface` and `_static_caster`), and that caster unbound; and the
+    painter of the maps (None without maps), a child getting ready beside them (`fork_ahead`:
+    inside `spread_over` only; otherwise the maps are drawn here)."""
 
     caster: SceneRayCaster
     scanned_part: Future
     static: Future
+    painter: Ahead | None
 
 
 def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> StaticPrep:
@@ -269,10 +275,11 @@ def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> Stati
                          "(twin.laser.raycast.SceneRayCaster)", stage="laser")
     mesh = surface.to_mesh()
     mesh.face_normals, mesh.triangles  # noqa: B018 - trimesh's caches filled before threads read
+    painter = fork_ahead(prepare_matplotlib) if options.maps else None  # before the threads
     pool = ThreadPoolExecutor(2)
     try:
         return StaticPrep(caster, pool.submit(scanned_surface, mesh, options.coverage_radius),
-                          pool.submit(_static_caster, caster, surface, cell))
+                          pool.submit(_static_caster, caster, surface, cell), painter)
     finally:
         pool.shutdown(wait=False)  # the futures finish; nothing else is submitted
 
@@ -288,6 +295,16 @@ def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayC
     part_T_base = cell.part_T_base
     return [Mover(caster.with_scene(Scene.of([SceneBody.from_mesh(0, meshes[name], name)])),
                   part_T_base @ poses[name]) for name in names]
+
+
+def _cover(scanned_part: Future, points: np.ndarray, painter: Ahead | None, out: Path
+           ) -> Coverage:
+    """The coverage of `points`, its map handed to `painter` at once: drawn in a child, it is
+    done while the deviation is measured here."""
+    cov = coverage_of(scanned_part.result(), points)
+    if painter is not None:
+        painter.submit(draw_map, coverage_map(cov), out / "coverage.png")
+    return cov
 
 
 def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Trajectory,
@@ -309,6 +326,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     caster, scanned_part = prep.caster, prep.scanned_part
     # Threads beside the main one: coverage (a KD-tree) and the PLY file beside the deviation
     # and the tracker (ray casts). All release the GIL for most of their time.
+    painter = prep.painter if options.maps else None
     with ThreadPoolExecutor(2) as pool:
         scanner = options.emulated_scanner(plan.scanner)
         optics = ScannerOptics.from_spec(scanner)
@@ -326,7 +344,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
                                   targets=[PART_BODY])
         cloud = result.cloud
         scanned = time.perf_counter()
-        covering = pool.submit(lambda: coverage_of(scanned_part.result(), cloud.points))
+        covering = pool.submit(_cover, scanned_part, cloud.points, painter, out)
         written = pool.submit(write_ply, out / "cloud.ply", cloud, unit=surface.unit)
         # Only the deviation draws from `rng` from here on.
         dev = deviation(cloud.points, surface, scene_caster, rng, lines=options.cmm,
@@ -342,12 +360,15 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
             tracking = {**tracker.to_dict(), **tracking_report(seen, times, frames)}
         cov = covering.result()
         files = {"cloud": written.result().name}
-    evaluated, evaluated_cpu = time.perf_counter(), time.process_time()
-    if options.maps:
-        files["coverage_map"] = coverage_map_png(cov, out / "coverage.png").name
-        if len(cloud):
-            files["deviation_map"] = deviation_map_png(dev, cloud.points,
-                                                       out / "deviation.png").name
+    evaluated = time.perf_counter()
+    if painter is not None:
+        with painter:
+            maps = ["coverage_map"]
+            if len(cloud):
+                painter.submit(draw_map, deviation_map(dev, cloud.points), out / "deviation.png")
+                maps.append("deviation_map")
+            files.update({name: path.name
+                          for name, path in zip(maps, painter.results(), strict=True)})
     report: dict[str, Any] = {
         "points_captured": len(cloud),
         **cov.to_report(),
@@ -365,12 +386,11 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     }
     if tracking is not None:
         report["tracker"] = tracking
-    done, maps_cpu = time.perf_counter(), time.process_time() - evaluated_cpu
+    done = time.perf_counter()
     scan_time = len(frames) / scanner.profile_rate_hz
     timings = {"laser_setup_s": emulated - started, "laser_emulation_s": scanned - emulated,
+               # The maps' pixels, and their drawing where it is not done by then in a child.
                "laser_evaluation_s": evaluated - scanned, "laser_maps_s": done - evaluated,
-               # The process's: nothing else of the laser stage runs while the maps are drawn.
-               "laser_maps_cpu_s": maps_cpu,
                "laser_scan_time_s": scan_time,
                "laser_emulation_over_scan_time": (scanned - emulated) / max(scan_time, 1e-9)}
     return LaserOutcome(report=report, timings=timings)
