@@ -40,7 +40,7 @@ from ..evaluate.coverage import (
     scanned_surface,
 )
 from ..evaluate.deviation import FITS, CmmLines, deviation, deviation_map
-from ..evaluate.maps import draw_map, prepare_matplotlib
+from ..evaluate.maps import TopView, draw_map, prepare_matplotlib
 from ..parallel import Ahead, fork_ahead
 from .cloud import write_ply
 from .emulate import Mover, emulate_detailed, frames_at, profile_times
@@ -58,6 +58,7 @@ if TYPE_CHECKING:
     from ..sim.world import World
 
 PART_BODY, TABLE_BODY = 0, 1
+MAP_FILES = {"coverage_map": "coverage.png", "deviation_map": "deviation.png"}
 DURING = ("scan", "all")
 # Ray-casting mesh of a parametric part: within ~1 um of the CAD surface (a 500 x 250 mm part
 # becomes ~2e5 triangles, seconds to build, fractions of a microsecond per ray).
@@ -253,14 +254,16 @@ def _static_caster(caster: SceneRayCaster, surface: Surface, cell: Cell) -> Scen
 @dataclass(frozen=True, eq=False)
 class StaticPrep:
     """What the laser stage needs of the part and the cell whatever the trajectory, being made
-    in threads: the scanned surface for coverage and the caster bound to the static scene
-    (futures of `scanned_surface` and `_static_caster`), and that caster unbound; and the
+    in threads: the scanned surface for coverage, the caster bound to the static scene and the
+    robot's link meshes (futures of `scanned_surface`, `_static_caster` and `link_meshes`), and
+    that caster unbound; and the
     painter of the maps (None without maps), a child getting ready beside them (`fork_ahead`:
     inside `spread_over` only; otherwise the maps are drawn here)."""
 
     caster: SceneRayCaster
     scanned_part: Future
     static: Future
+    links: Future
     painter: Ahead | None
 
 
@@ -276,20 +279,21 @@ def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> Stati
     mesh = surface.to_mesh()
     mesh.face_normals, mesh.triangles  # noqa: B018 - trimesh's caches filled before threads read
     painter = fork_ahead(prepare_matplotlib) if options.maps else None  # before the threads
-    pool = ThreadPoolExecutor(2)
+    pool = ThreadPoolExecutor(3)
     try:
         return StaticPrep(caster, pool.submit(scanned_surface, mesh, options.coverage_radius),
-                          pool.submit(_static_caster, caster, surface, cell), painter)
+                          pool.submit(_static_caster, caster, surface, cell),
+                          pool.submit(link_meshes, cell.robot.urdf_path), painter)
     finally:
         pool.shutdown(wait=False)  # the futures finish; nothing else is submitted
 
 
-def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayCaster
-                 ) -> list[Mover]:
-    """Each robot link with collision geometry as a moving occluder, posed per frame."""
+def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayCaster,
+                 meshes: dict[str, trimesh.Trimesh]) -> list[Mover]:
+    """Each robot link with collision geometry (`link_meshes`) as a moving occluder, posed per
+    frame."""
     from ..robot.links import link_poses, load_chain
 
-    meshes = link_meshes(cell.robot.urdf_path)
     names = [name for name in meshes if name in world.link_index]
     poses = link_poses(load_chain(str(cell.robot.urdf_path)), joints, names)
     part_T_base = cell.part_T_base
@@ -299,12 +303,17 @@ def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayC
 
 def _cover(scanned_part: Future, points: np.ndarray, painter: Ahead | None, out: Path
            ) -> Coverage:
-    """The coverage of `points`, its map handed to `painter` at once: drawn in a child, it is
-    done while the deviation is measured here."""
+    """The coverage of `points`, its map handed to `painter` at once."""
     cov = coverage_of(scanned_part.result(), points)
     if painter is not None:
-        painter.submit(draw_map, coverage_map(cov), out / "coverage.png")
+        _paint(painter, coverage_map, cov, out / MAP_FILES["coverage_map"])
     return cov
+
+
+def _paint(painter: Ahead, view: Callable[..., TopView], *args: Any) -> None:
+    """Hand the map `view(*args[:-1])` to `painter`, to be drawn to the path `args[-1]`: in a
+    thread beside the main one's work, and a child draws it meanwhile (`fork_ahead`)."""
+    painter.submit(draw_map, view(*args[:-1]), args[-1])
 
 
 def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Trajectory,
@@ -334,7 +343,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
                                              options.laser_during)
         reachable = ~np.isnan(joints).any(axis=1)
         times, frames, joints = times[reachable], frames[reachable], joints[reachable]
-        movers = (robot_movers(world, cell, joints, caster)
+        movers = (robot_movers(world, cell, joints, caster, prep.links.result())
                   if options.robot_occlusion and world is not None and len(frames) else [])
         seed = plan.seed if options.seed is None else options.seed
         rng = np.random.default_rng(seed)
@@ -350,6 +359,9 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
         dev = deviation(cloud.points, surface, scene_caster, rng, lines=options.cmm,
                         fit=options.deviation_fit, body=PART_BODY,
                         cad_z=known_cad_z(surface, cloud.points, cloud.normals, result.face_z))
+        if painter is not None and len(cloud):
+            pool.submit(_paint, painter, deviation_map, dev, cloud.points,
+                        out / MAP_FILES["deviation_map"])
         tracking = None
         if options.tracker is not False and len(frames):
             tracker = (options.tracker if isinstance(options.tracker, Tracker)
@@ -363,12 +375,8 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     evaluated = time.perf_counter()
     if painter is not None:
         with painter:
-            maps = ["coverage_map"]
-            if len(cloud):
-                painter.submit(draw_map, deviation_map(dev, cloud.points), out / "deviation.png")
-                maps.append("deviation_map")
-            files.update({name: path.name
-                          for name, path in zip(maps, painter.results(), strict=True)})
+            drawn = {path.name for path in painter.results()}
+        files.update({key: name for key, name in MAP_FILES.items() if name in drawn})
     report: dict[str, Any] = {
         "points_captured": len(cloud),
         **cov.to_report(),
