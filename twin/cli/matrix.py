@@ -38,7 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def add_matrix_options(p: argparse.ArgumentParser) -> None:
     """Everything but --out (`twin demo` has its own default for that)."""
-    from ..laser.integrate import add_arguments as add_laser_arguments
+    from ..laser.options import add_arguments as add_laser_arguments
     from ..matrix.executors import EXECUTORS
 
     add_part_options(p)
@@ -64,7 +64,7 @@ def add_matrix_options(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..laser.integrate import options_from_args
+    from ..laser.options import options_from_args
     from ..matrix.combos import Settings, build_combos, split_sets
     from ..registry import default_host
 

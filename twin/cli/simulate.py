@@ -6,7 +6,7 @@ import argparse
 import time
 
 from ..errors import InputError
-from ..laser.integrate import add_arguments as add_laser_arguments
+from ..laser.options import add_arguments as add_laser_arguments
 from .options import add_cell_options, check_dt_ms, check_out_dir, check_trajectory_size
 
 
@@ -33,8 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..fileio import atomic_write_json, atomic_write_text
-    from ..laser.integrate import laser_hook, options_from_args
-    from ..laser.integrate import summary as laser_summary
+    from ..laser.options import options_from_args
     from ..pipeline.simulate import plan_surface, simulate
     from ..planfile import read_plan
     from ..robot.cell import default_cell
@@ -54,7 +53,11 @@ def run(args: argparse.Namespace) -> int:
     check_trajectory_size(plan, dt, "use a larger --dt-ms or faster strokes")
     surface = plan_surface(plan)
     cell = default_cell(args.robot, part_pose=args.part_pose)
-    hook = None if laser is None else laser_hook(plan, surface, cell, out, laser)
+    hook = None
+    if laser is not None:
+        from ..laser.integrate import laser_hook
+
+        hook = laser_hook(plan, surface, cell, out, laser)
     loaded = time.perf_counter()
     result = simulate(plan, surface, cell, margin=args.margin_mm * 1e-3, dt=dt,
                       gui=args.gui, emulate_scan=hook)
@@ -71,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         **(scan.timings if scan else {})})
     print(summary(result.report))
     if scan:
+        from ..laser.integrate import summary as laser_summary
+
         print(laser_summary(report))
     return 0 if result.ok else 1
 

@@ -44,6 +44,7 @@ from ..evaluate.maps import TopView, draw_map, prepare_matplotlib
 from ..parallel import Ahead, fork_ahead
 from .cloud import write_ply
 from .emulate import Mover, emulate_detailed, frames_at, profile_times
+from .options import add_arguments, options_from_args  # noqa: F401 - moved there
 from .raycast import Scene, SceneBody, SceneRayCaster
 from .scanner_model import ScannerOptics
 from .tracker import Tracker, track, tracking_report
@@ -461,59 +462,6 @@ def laser_hook(plan: Plan, surface: Surface, cell: Cell, out_dir: str | Path,
         return outcome
 
     return hook
-
-
-def add_arguments(parser: Any) -> None:
-    """The laser stage's options of `twin simulate` (argparse)."""
-    group = parser.add_argument_group("laser emulation")
-    group.add_argument("--no-laser", action="store_true",
-                       help="skip the laser (no cloud.ply, coverage, deviation or tracker)")
-    group.add_argument("--raycaster", default="embree",
-                       help="ray caster plugin: embree (default, fast) or pybullet")
-    group.add_argument("--seed", type=int, default=None,
-                       help="seed of the scanner noise (default: the plan's seed)")
-    group.add_argument("--coverage-radius-mm", type=float, default=DEFAULT_RADIUS * 1e3,
-                       help="a surface point is covered with a captured point this close "
-                            "(default 1 mm)")
-    group.add_argument("--cmm-lines", metavar="NX,NY", default="5,5",
-                       help="CMM-style deviation lines along X and along Y (default 5,5)")
-    group.add_argument("--deviation-fit", choices=FITS, default="nearest",
-                       help="scanned Z at a CMM point: nearest captured point (default, as the "
-                            "paper) or the mean within the coverage radius")
-    group.add_argument("--laser-during", choices=DURING, default="scan",
-                       help="laser on along scan strokes only (default) or the whole trajectory")
-    group.add_argument("--no-robot-occlusion", action="store_true",
-                       help="the robot's links do not hide rays (faster)")
-    group.add_argument("--no-tracker", action="store_true",
-                       help="skip the optical tracker check")
-    group.add_argument("--profile-rate-hz", type=float, default=None,
-                       help="emulate this many profiles per second (default: the scanner's)")
-    group.add_argument("--points-per-profile", type=int, default=None,
-                       help="emulate this many points per profile (default: the scanner's)")
-
-
-def options_from_args(args: Any) -> LaserOptions | None:
-    """LaserOptions from `add_arguments`' options; None with --no-laser."""
-    if args.no_laser:
-        return None
-    try:
-        nx, ny = (int(v) for v in str(args.cmm_lines).split(","))
-    except ValueError:
-        raise InputError(f"--cmm-lines takes two counts NX,NY, got {args.cmm_lines!r}",
-                         stage="laser") from None
-    if not args.coverage_radius_mm > 0:
-        raise InputError(f"--coverage-radius-mm must be > 0, got {args.coverage_radius_mm}",
-                         stage="laser")
-    from ..registry import default_host
-
-    default_host().get("raycasters", args.raycaster)  # an unknown name fails before simulating
-    return LaserOptions(raycaster=args.raycaster, seed=args.seed,
-                        coverage_radius=args.coverage_radius_mm * 1e-3,
-                        cmm=CmmLines(along_x=nx, along_y=ny), deviation_fit=args.deviation_fit,
-                        robot_occlusion=not args.no_robot_occlusion,
-                        laser_during=args.laser_during, tracker=not args.no_tracker,
-                        profile_rate_hz=args.profile_rate_hz,
-                        points_per_profile=args.points_per_profile)
 
 
 def summary(report: dict[str, Any]) -> str:

@@ -13,14 +13,18 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
-from .combos import Combo
-from .run_one import run_combo
 
+if TYPE_CHECKING:
+    from .combos import Combo
+
+    OnRow = Callable[[Combo, dict[str, Any]], None]
+
+# Every `twin` command's parser takes the --executor choices from here: run_combo, and the
+# rest of twin.matrix with it, is imported where the combinations run.
 EXECUTORS = ("local", "dask")
-OnRow = Callable[[Combo, dict[str, Any]], None]
 CRASHED = "worker process died (a crash in native code?); rerun to retry"
 # One BLAS/OpenMP thread per worker process, as Dask's workers have: the processes share the
 # cores already, and a thread count that differs between executors could change the last bit
@@ -50,6 +54,8 @@ def run_local(combos: Sequence[Combo], out: str, on_row: OnRow, jobs: int | None
     A worker that dies breaks the whole pool; the unfinished ones are then rerun one at a time,
     so the combination that kills its worker is found and only it is lost.
     """
+    from .run_one import run_combo
+
     jobs = jobs or default_jobs()
     if jobs == 1:
         for combo in combos:
@@ -70,6 +76,8 @@ def run_local(combos: Sequence[Combo], out: str, on_row: OnRow, jobs: int | None
 
 
 def _pool_rounds(queue: list[Combo], workers: int, out: str, on_row: OnRow, context) -> None:
+    from .run_one import run_combo
+
     while queue:
         broken: list[Combo] = []
         with ProcessPoolExecutor(min(workers, len(queue)), mp_context=context,
@@ -95,6 +103,8 @@ def run_dask(combos: Sequence[Combo], out: str, on_row: OnRow, scheduler: str) -
     except ImportError:
         raise InputError("--executor dask needs dask.distributed: pip install .[dask]",
                          stage="matrix") from None
+    from .run_one import run_combo
+
     try:
         client = Client(scheduler, timeout="10s")
     except (OSError, TimeoutError) as exc:
