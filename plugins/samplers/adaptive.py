@@ -65,14 +65,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from twin.components import CurveSampler
 from twin.errors import InputError
-from twin.evaluate.reconstruction import deviations
-from twin.geometry.curve import Curve
 from twin.hookspecs import hookimpl
 from twin_plugins.samplers.chord_height import (
     DEV_FLOOR,
@@ -83,6 +81,9 @@ from twin_plugins.samplers.chord_height import (
     mean_chord_height,
     midpoint_parameter,
 )
+
+if TYPE_CHECKING:
+    from twin.geometry.curve import Curve
 
 D_OPERATORS = {"sqrt": math.sqrt, "linear": lambda r: r, "none": lambda r: 1.0}
 HIGH_CURVATURE = ("mean-scaled", "geometric-mean", "literal")
@@ -126,6 +127,8 @@ def least_rmse(dense: DenseCurve, candidates) -> np.ndarray:
     candidates : iterable of (k,) grid indices, all of one k. The error is taken at every other
     grid point; equal candidates are evaluated once, all the others in one batch.
     """
+    from twin.evaluate.reconstruction import deviations  # scipy.interpolate: when sampling
+
     unique: dict[bytes, np.ndarray] = {}
     for idx in candidates:
         unique.setdefault(idx.tobytes(), idx)

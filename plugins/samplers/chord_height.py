@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from twin.components import CurveSampler
 from twin.errors import InputError
-from twin.geometry.curve import Curve
 from twin.hookspecs import hookimpl
+
+if TYPE_CHECKING:
+    from twin.geometry.curve import Curve
 
 DENSE = 1025
 """Tabulation of a curve: samples land on this equal-arc grid. For a 0.25 m section the grid step is

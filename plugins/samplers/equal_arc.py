@@ -4,13 +4,15 @@ along each section (ALGORITHMS.md §9: s(u_i) = i·S/(n-1), solved on the curve'
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from twin.components import CurveSampler
-from twin.geometry.curve import Curve
 from twin.hookspecs import hookimpl
+
+if TYPE_CHECKING:
+    from twin.geometry.curve import Curve
 
 
 @dataclass(frozen=True)

@@ -44,18 +44,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-import trimesh
 
 from twin.components import Sampler
 from twin.errors import InputError
-from twin.geometry.curve import Curve
 from twin.hookspecs import hookimpl
 from twin.model import ScannerSpec, Section
-from twin.parts.surface import SWEEP_AXIS, Surface
 from twin_plugins.samplers.chord_height import DenseCurve
+
+# trimesh (networkx, scipy) and twin.parts.surface (scipy.interpolate) are imported where the
+# sampler runs: loading the plugins must not import them.
+if TYPE_CHECKING:
+    import trimesh
+
+    from twin.geometry.curve import Curve
+    from twin.parts.surface import Surface
 
 INDICES = ("sum", "excess")
 SUB = 6
@@ -115,6 +120,8 @@ def place(lines: np.ndarray, steps: np.ndarray, grid: np.ndarray, segments: int,
 def part_mesh(surface: Surface) -> trimesh.Trimesh:
     """The part's mesh, kept per surface (surfaces are not modified once built) so its spatial
     index is built once for all the sampler's runs on the part."""
+    import trimesh
+
     mesh = surface.to_mesh()
     return trimesh.Trimesh(np.asarray(mesh.vertices, dtype=float),
                            np.asarray(mesh.faces, dtype=np.int64), process=False)
@@ -127,6 +134,8 @@ def embed(mesh: trimesh.Trimesh, points: np.ndarray) -> tuple[np.ndarray, np.nda
     Each face holding a point is split into three around it; points that share a face are
     inserted in later rounds, each into the one of the three new faces that holds it.
     """
+    import trimesh
+
     closest, _, face = trimesh.proximity.closest_point(mesh, points)
     vertices = np.concatenate([mesh.vertices, closest])
     faces = np.asarray(mesh.faces, dtype=np.int64)
@@ -235,6 +244,8 @@ class Geodesic(Sampler):
 
     def sample(self, surface: Surface, scanner: ScannerSpec,
                rng: np.random.Generator) -> tuple[Section, ...]:
+        from twin.parts.surface import SWEEP_AXIS
+
         n = self.points or self.default_points
         xs = self.plane_positions(surface, self.sections or self.default_sections)
         curves = [surface.section(float(x)) for x in xs]
