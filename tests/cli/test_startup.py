@@ -1,0 +1,47 @@
+"""What every `twin` command pays before it starts: building the parser, loading the plugins and
+refusing a bad input import no heavy library (each costs tenths of a second); those are imported
+by the code that uses them, when it runs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+HEAVY = ("scipy.spatial", "scipy.interpolate", "trimesh", "networkx", "pybullet", "matplotlib",
+         "OCP", "cadquery", "dask", "distributed")
+
+PROBE = """
+import contextlib, io, json, sys
+from twin.cli import build_parser, main
+from twin.registry import default_host
+
+build_parser()
+host = default_host()
+with contextlib.redirect_stderr(io.StringIO()) as err:
+    code = main(["simulate", sys.argv[1], "--out", sys.argv[2], "--no-laser"])
+heavy = sorted(m for m in sys.modules if any(m == h or m.startswith(h + ".") for h in HEAVY))
+print(json.dumps({"broken": host.broken, "code": code, "err": err.getvalue(), "heavy": heavy,
+                  "samplers": host.names("samplers")}))
+"""
+
+
+def test_parser_plugins_and_a_refused_input_import_no_heavy_library(tmp_path):
+    code = f"HEAVY = {HEAVY!r}\n{PROBE}"
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "missing.json"),
+                           str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    seen = json.loads(proc.stdout)
+    assert seen["broken"] == {} and "geodesic" in seen["samplers"]
+    assert seen["code"] == 2 and "plan file not found" in seen["err"]
+    assert seen["heavy"] == []
+
+
+def test_the_laser_options_agree_with_the_laser_stage():
+    from twin.evaluate.coverage import DEFAULT_RADIUS
+    from twin.evaluate.deviation import FITS
+    from twin.laser import integrate, options
+
+    assert options.DURING == integrate.DURING and options.FITS == FITS
+    assert options.DEFAULT_RADIUS_MM == DEFAULT_RADIUS * 1e3
+    assert integrate.options_from_args is options.options_from_args  # the old name still works
