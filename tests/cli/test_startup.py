@@ -19,9 +19,10 @@ from twin.registry import default_host
 build_parser()
 host = default_host()
 with contextlib.redirect_stderr(io.StringIO()) as err:
-    code = main(["simulate", sys.argv[1], "--out", sys.argv[2], "--no-laser"])
+    codes = [main(["simulate", sys.argv[1], "--out", sys.argv[2], *laser])
+             for laser in ([], ["--no-laser"])]
 heavy = sorted(m for m in sys.modules if any(m == h or m.startswith(h + ".") for h in HEAVY))
-print(json.dumps({"broken": host.broken, "code": code, "err": err.getvalue(), "heavy": heavy,
+print(json.dumps({"broken": host.broken, "codes": codes, "err": err.getvalue(), "heavy": heavy,
                   "samplers": host.names("samplers")}))
 """
 
@@ -33,15 +34,6 @@ def test_parser_plugins_and_a_refused_input_import_no_heavy_library(tmp_path):
     assert proc.returncode == 0, proc.stderr
     seen = json.loads(proc.stdout)
     assert seen["broken"] == {} and "geodesic" in seen["samplers"]
-    assert seen["code"] == 2 and "plan file not found" in seen["err"]
+    assert seen["codes"] == [2, 2] and seen["err"].count("plan file not found") == 2
     assert seen["heavy"] == []
 
-
-def test_the_laser_options_agree_with_the_laser_stage():
-    from twin.evaluate.coverage import DEFAULT_RADIUS
-    from twin.evaluate.deviation import FITS
-    from twin.laser import integrate, options
-
-    assert options.DURING == integrate.DURING and options.FITS == FITS
-    assert options.DEFAULT_RADIUS_MM == DEFAULT_RADIUS * 1e3
-    assert integrate.options_from_args is options.options_from_args  # the old name still works

@@ -96,7 +96,7 @@ def test_command_line_options():
     import argparse
 
     from twin.errors import InputError
-    from twin.laser.integrate import add_arguments, options_from_args
+    from twin.laser.options import add_arguments, options_from_args
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)

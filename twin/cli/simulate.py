@@ -34,6 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..fileio import atomic_write_json, atomic_write_text
     from ..laser.options import options_from_args
+    from ..parallel import command_workers, spread_over
     from ..pipeline.simulate import plan_surface, simulate
     from ..planfile import read_plan
     from ..robot.cell import default_cell
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.margin_mm >= 0:
         raise InputError(f"--margin-mm must be >= 0, got {args.margin_mm}", stage="cli")
     dt = check_dt_ms(args.dt_ms)
+    workers = command_workers()
     out = check_out_dir(args.out)
     laser = options_from_args(args)
     if args.gui:
@@ -53,14 +55,16 @@ def run(args: argparse.Namespace) -> int:
     check_trajectory_size(plan, dt, "use a larger --dt-ms or faster strokes")
     surface = plan_surface(plan)
     cell = default_cell(args.robot, part_pose=args.part_pose)
-    hook = None
-    if laser is not None:
-        from ..laser.integrate import laser_hook
+    # Spread: the laser stage draws its maps in a child prepared beside the robot twin.
+    with spread_over(workers):
+        hook = None
+        if laser is not None:
+            from ..laser.integrate import laser_hook
 
-        hook = laser_hook(plan, surface, cell, out, laser)
-    loaded = time.perf_counter()
-    result = simulate(plan, surface, cell, margin=args.margin_mm * 1e-3, dt=dt,
-                      gui=args.gui, emulate_scan=hook)
+            hook = laser_hook(plan, surface, cell, out, laser)
+        loaded = time.perf_counter()
+        result = simulate(plan, surface, cell, margin=args.margin_mm * 1e-3, dt=dt,
+                          gui=args.gui, emulate_scan=hook)
     simulated = time.perf_counter()
     scan = result.scan_output
     report = {**result.report, **(scan.report if scan else {})}

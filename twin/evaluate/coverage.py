@@ -15,7 +15,6 @@ from itertools import pairwise
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from .maps import MM, TopView, column_bounds, raster_mean
@@ -139,6 +138,7 @@ def _regions(triangles: np.ndarray, area: np.ndarray, link: float) -> tuple[Unco
     `link` of each other belong together (adjacent split triangles always do)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
 
     if len(triangles) == 0:
         return ()
@@ -297,6 +297,8 @@ def _covered(surface: ScannedSurface, points: np.ndarray) -> np.ndarray:
     radius of them, which gives the same answer as a tree over the whole cloud. Voxels are
     tables over the windows' numbers: a mark or a look-up per point, no sort and no search.
     """
+    from scipy.spatial import cKDTree  # here: importing the laser's options stays light
+
     windows = surface.windows
     numbers = windows.numbers(*surface.grid.cells(points))
     occupied = np.zeros(windows.size, dtype=bool)

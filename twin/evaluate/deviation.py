@@ -29,7 +29,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from .maps import MM, TopView, column_bounds, raster_mean
@@ -181,6 +180,8 @@ def deviation(points: np.ndarray, surface: Surface, reference: SceneRayCaster,
     cad_z : (n,) float, m: the reference mesh's Z under each point where the caller knows it,
         NaN where it does not (those are cast); None: all are cast.
     """
+    from scipy.spatial import cKDTree  # here: importing the laser's options stays light
+
     if fit not in FITS:
         raise InputError(f"deviation fit must be one of {', '.join(FITS)}, got {fit!r}",
                          stage="evaluate")

@@ -25,7 +25,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputError
 from ..model import ScannerSpec
@@ -70,6 +69,8 @@ def frames_at(t: np.ndarray, tcp: np.ndarray, times: np.ndarray) -> np.ndarray:
     times : (m,) float within [t[0], t[-1]], s.
     Returns (m, 4, 4) float homogeneous transforms, laser frame -> part frame.
     """
+    from scipy.spatial.transform import Rotation, Slerp  # here: the laser's options stay light
+
     tcp = np.asarray(tcp, dtype=float)
     times = np.clip(np.asarray(times, dtype=float), t[0], t[-1])
     frames = np.tile(np.eye(4), (len(times), 1, 1))

@@ -44,7 +44,7 @@ from ..evaluate.maps import TopView, draw_map, prepare_matplotlib
 from ..parallel import Ahead, fork_ahead
 from .cloud import write_ply
 from .emulate import Mover, emulate_detailed, frames_at, profile_times
-from .options import add_arguments, options_from_args  # noqa: F401 - moved there
+from .options import DURING
 from .raycast import Scene, SceneBody, SceneRayCaster
 from .scanner_model import ScannerOptics
 from .tracker import Tracker, track, tracking_report
@@ -60,7 +60,6 @@ if TYPE_CHECKING:
 
 PART_BODY, TABLE_BODY = 0, 1
 MAP_FILES = {"coverage_map": "coverage.png", "deviation_map": "deviation.png"}
-DURING = ("scan", "all")
 # Ray-casting mesh of a parametric part: within ~1 um of the CAD surface (a 500 x 250 mm part
 # becomes ~2e5 triangles, seconds to build, fractions of a microsecond per ray).
 MESH_TOLERANCE = 1e-6

@@ -1,9 +1,7 @@
 """The laser stage's command-line options (`twin simulate`, `twin matrix`, `twin demo`).
 
-Apart from twin.laser.integrate so that building the parser and refusing a bad option import
-neither the laser stage nor its evaluation (scipy.spatial): every `twin` command builds every
-sub-command's parser. The choices and the default below are those of the laser stage
-(tests/cli/test_startup.py checks that they agree).
+Apart from twin.laser.integrate so that building the parser and refusing a bad option do not
+load the laser stage's own modules: every `twin` command builds every sub-command's parser.
 """
 
 from __future__ import annotations
@@ -11,13 +9,14 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+from ..evaluate.coverage import DEFAULT_RADIUS
+from ..evaluate.deviation import FITS
 
 if TYPE_CHECKING:
     from .integrate import LaserOptions
 
-DURING = ("scan", "all")  # twin.laser.integrate.DURING
-FITS = ("nearest", "mean")  # twin.evaluate.deviation.FITS
-DEFAULT_RADIUS_MM = 1.0  # twin.evaluate.coverage.DEFAULT_RADIUS, in mm
+DURING = ("scan", "all")
+DEFAULT_RADIUS_MM = DEFAULT_RADIUS * 1e3
 
 
 def add_arguments(parser: Any) -> None:
