@@ -4,8 +4,8 @@ the scan time it simulates.
 
 The scan: two strokes over the default part at 0.05 m/s (like the default plan's, ~27 s of
 scanning at 100 profiles/s of 800 points), the laser 0.3 m above the surface looking down. With
-`--plan plan.json` the whole `simulate` of that plan (robot twin + laser stage) is timed too,
-without the PNG maps (timed apart).
+`--plan plan.json` the whole `twin simulate` of that plan (robot twin, laser stage, maps and
+files) is timed too: warm in this process, and in fresh processes with their imports apart.
 
     python -m bench.bench_laser [--plan DIR/plan.json] [--repeat N] [--no-pybullet]
 """
@@ -13,9 +13,16 @@ without the PNG maps (timed apart).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import json
 import os
+import subprocess
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -136,36 +143,72 @@ def bench_caster(name: str, params: dict, scene: Scene, frames: np.ndarray,
 
 
 def bench_simulate(plan_path: str, repeat: int) -> None:
-    """The whole simulate of the plan, the fastest of `repeat` runs (the first also shown: it
-    pays the imports and the first PyBullet world)."""
-    from twin.laser.integrate import LaserOptions, laser_hook
-    from twin.pipeline.simulate import simulate
-    from twin.planfile import read_plan
-    from twin.robot.cell import default_cell
+    """The whole `twin simulate` of the plan, maps included, on every core: `repeat` runs in
+    this process (the libraries loaded, the part built), then `repeat` fresh processes of the
+    command and as many that only import what the command imports (their difference is the
+    simulation's own share of a fresh run)."""
+    import shutil
+    import tempfile
 
-    plan = read_plan(plan_path)
-    surface = load_part(plan.part.name)
-    surface.to_mesh()
-    cell = default_cell()
-    runs = []
-    for _ in range(repeat):
-        start, cpu = time.perf_counter(), time.process_time()
-        result = simulate(plan, surface, cell, emulate_scan=laser_hook(
-            plan, surface, cell, "/tmp/bench-laser-sim", LaserOptions()))
-        t = result.scan_output.timings
-        # The PNG maps are pictures for people, written after every figure is known: apart.
-        runs.append((time.perf_counter() - start - t["laser_maps_s"],
-                     time.process_time() - cpu - t["laser_maps_cpu_s"], t))
-    sim, _, t = min(runs, key=lambda run: run[0])
-    least_cpu = min(run[1] for run in runs)
-    cycle = result.trajectory.cycle_time_s
-    first = f" (first run {runs[0][0]:.2f} s)" if repeat > 1 else ""
-    print(f"\nsimulate {plan_path}: wall {sim:.2f} s{first} for a {cycle:.2f} s cycle "
-          f"({cycle / sim:.1f}x real time), CPU {least_cpu:.2f} s (least of the runs, all "
-          f"threads), then the PNG maps {t['laser_maps_s']:.2f} s; laser "
-          f"emulation {t['laser_emulation_s']:.2f} s for {t['laser_scan_time_s']:.2f} s of "
-          f"scanning ({1 / t['laser_emulation_over_scan_time']:.1f}x), evaluation "
-          f"{t['laser_evaluation_s']:.2f} s, setup {t['laser_setup_s']:.2f} s")
+    from twin.cli import main as twin_main
+    from twin.parallel import spread_over, usable_cores
+
+    out = tempfile.mkdtemp(prefix="bench-laser-sim-")
+    args = ["simulate", plan_path, "--out", out]
+    try:
+        with spread_over(usable_cores()), contextlib.redirect_stdout(io.StringIO()):
+            twin_main(args)  # the imports and the first world, not counted
+            warm = [_timed(lambda: twin_main(args)) for _ in range(repeat)]
+        timings = json.loads(Path(out, "timings.json").read_text())
+        cycle = json.loads(Path(out, "report.json").read_text())["cycle_time_s"]
+        modules = _modules_of_a_run(args)
+        command = f"from twin.cli import main; main({args!r})"
+        only_imports = (f"import importlib\nfor m in {modules!r}:\n"
+                        "    try: importlib.import_module(m)\n    except Exception: pass")
+        fresh, imports = [], []
+        for _ in range(repeat):  # interleaved: a machine's drift touches both alike
+            fresh.append(_timed(lambda: _python(command)))
+            imports.append(_timed(lambda: _python(only_imports)))
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+    def show(label: str, walls: list[float]) -> str:
+        best, mid = min(walls), float(np.median(walls))
+        return (f"{label:<34} least {best:5.2f} s ({cycle / best:5.1f}x real time), "
+                f"median {mid:5.2f} s ({cycle / mid:5.1f}x)")
+
+    work = [a - b for a, b in zip(sorted(fresh), sorted(imports), strict=True)]
+    print(f"\nsimulate {plan_path}, a {cycle:.2f} s cycle, on {usable_cores()} cores, "
+          f"{repeat} runs each:")
+    print(show("warm, in this process", warm))
+    print(show("fresh process, the command", fresh))
+    print(show("fresh process, its imports only", imports).split(" (")[0])
+    print(show("fresh process minus its imports", work))
+    print(f"last warm run: laser setup {timings['laser_setup_s']:.2f} s, emulation "
+          f"{timings['laser_emulation_s']:.2f} s for {timings['laser_scan_time_s']:.2f} s of "
+          f"scanning ({1 / timings['laser_emulation_over_scan_time']:.1f}x), evaluation "
+          f"{timings['laser_evaluation_s']:.2f} s, then waiting for the maps "
+          f"{timings['laser_maps_s']:.2f} s")
+
+
+def _timed(fn: Callable[[], Any]) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def _python(code: str) -> str:
+    """Run `code` in a fresh interpreter of this one; its standard output."""
+    return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                          text=True).stdout
+
+
+def _modules_of_a_run(args: list[str]) -> list[str]:
+    """The modules a fresh `twin` process has imported once `args` have run, in order."""
+    code = ("import contextlib, io, json, sys\nfrom twin.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            f"    main({args!r})\nprint(json.dumps(list(sys.modules)))")
+    return json.loads(_python(code))
 
 
 def main() -> None:

@@ -47,15 +47,20 @@ class TopView:
 
 
 def draw_map(view: TopView, path: str | Path) -> Path:
-    """Draw `view` and write it to `path` as PNG."""
+    """Draw `view` and write it to `path` as PNG, atomically."""
+    return atomic_write_bytes(path, png_bytes(map_figure(view)))
+
+
+def map_figure(view: TopView) -> Any:
+    """The matplotlib figure of `view`."""
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Rectangle
 
     cmap = view.colours if isinstance(view.colours, str) else ListedColormap(list(view.colours))
-    fig, ax = new_figure(view.extent)
+    fig, ax, bar = new_figure(view.extent)
     shown = ax.imshow(view.image, origin="lower", extent=view.extent, vmin=view.vmin,
                       vmax=view.vmax, cmap=cmap, interpolation="nearest")
-    fig.colorbar(shown, ax=ax, label=view.label, shrink=0.8)
+    fig.colorbar(shown, cax=bar, label=view.label)
     for k, (x0, y0, x1, y1) in enumerate(view.boxes):
         ax.add_patch(Rectangle((x0, y0), max(x1 - x0, 0.5), max(y1 - y0, 0.5), fill=False,
                                edgecolor="black", linewidth=0.8))
@@ -67,15 +72,18 @@ def draw_map(view: TopView, path: str | Path) -> Path:
                 label=view.crosses_label)
         ax.legend(loc="upper right", fontsize=7)
     ax.set_title(view.title)
-    return save_figure(fig, path)
+    return fig
 
 
 def prepare_matplotlib() -> None:
-    """Import what `draw_map` needs (about half a second), e.g. in a child ahead of its work."""
-    import matplotlib.colors
-    import matplotlib.figure
-    import matplotlib.patches  # noqa: F401
-
+    """Import what `draw_map` needs and draw once (fonts, the renderer: about 0.6 s in all), so
+    that a child getting ready ahead of its work draws its first map as fast as the next."""
+    image = np.linspace(0.0, 1.0, 12).reshape(3, 4)
+    view = TopView(image, [0.0, 4.0, 0.0, 3.0], ("#d62728", "#2ca02c"), 0.0, 1.0, "x (mm)",
+                   "0123456789 mm %", boxes=((1.0, 1.0, 2.0, 2.0),),
+                   lines=(np.array([[0.0, 0.0], [4.0, 3.0]]),), crosses=np.ones((1, 2)),
+                   crosses_label="x")
+    png_bytes(map_figure(view))
 
 
 def column_bounds(*arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -116,20 +124,39 @@ def raster_mean(xy: np.ndarray, values: np.ndarray, min_pixel: float = 0.0,
     return image, extent
 
 
-def new_figure(extent: list[float]) -> tuple[Any, Any]:
-    """A figure (no pyplot state, works headless) and axes sized to the map's aspect."""
+# Margins around the map, inches: room for the tick labels, the axis labels and the title, and
+# on the right for the colour bar and its label. Fixed rather than found by a layout engine,
+# which costs more than drawing the map itself (~0.1 s a figure).
+LEFT, RIGHT, BOTTOM, TOP = 0.85, 1.45, 0.6, 0.45
+MAP_WIDTH, MAX_MAP_HEIGHT, MIN_FIGURE = 6.7, 9.0, (5.5, 2.5)
+BAR_GAP, BAR_WIDTH, BAR_SHARE = 0.2, 0.18, 0.8
+
+
+def new_figure(extent: list[float]) -> tuple[Any, Any, Any]:
+    """A figure (no pyplot state, works headless), the axes of a map of `extent` (mm, drawn to
+    scale, centred) and the axes of its colour bar beside it."""
     from matplotlib.figure import Figure
 
     aspect = (extent[3] - extent[2]) / max(extent[1] - extent[0], 1e-9)
-    fig = Figure(figsize=(9.0, max(2.5, 9.0 * aspect * 0.9 + 1.0)), layout="constrained")
-    ax = fig.add_subplot()
+    width, height = MAP_WIDTH, MAP_WIDTH * aspect
+    if height > MAX_MAP_HEIGHT:  # a tall part: narrower, not taller than a page
+        width, height = MAX_MAP_HEIGHT / aspect, MAX_MAP_HEIGHT
+    fig_w = max(MIN_FIGURE[0], LEFT + width + RIGHT)
+    fig_h = max(MIN_FIGURE[1], BOTTOM + height + TOP)
+    left = LEFT + 0.5 * (fig_w - LEFT - width - RIGHT)
+    bottom = BOTTOM + 0.5 * (fig_h - BOTTOM - height - TOP)
+    fig = Figure(figsize=(fig_w, fig_h))
+    ax = fig.add_axes((left / fig_w, bottom / fig_h, width / fig_w, height / fig_h))
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_aspect("equal")
-    return fig, ax
+    bar = fig.add_axes(((left + width + BAR_GAP) / fig_w,
+                        (bottom + 0.5 * (1 - BAR_SHARE) * height) / fig_h,
+                        BAR_WIDTH / fig_w, BAR_SHARE * height / fig_h))
+    return fig, ax, bar
 
 
-def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+def png_bytes(fig: Any, dpi: int = 110) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=dpi)
-    return atomic_write_bytes(path, buffer.getvalue())
+    return buffer.getvalue()

@@ -158,9 +158,13 @@ def mesh_tiles(vertices: np.ndarray, faces: np.ndarray, max_faces: int = TILE_FA
     ix = np.minimum((nx * (centroids[:, 0] - lo[0]) / size[0]).astype(int), nx - 1)
     iy = np.minimum((ny * (centroids[:, 1] - lo[1]) / size[1]).astype(int), ny - 1)
     cell = ix * ny + iy
+    # One stable sort, then each tile's faces in their order: a mask per tile over every face
+    # would cost tiles x faces.
+    order = np.argsort(cell, kind="stable")
+    cuts = np.flatnonzero(np.diff(cell[order])) + 1
     tiles = []
-    for c in np.unique(cell):
-        used, local = np.unique(faces[cell == c], return_inverse=True)
+    for share in np.split(order, cuts):
+        used, local = np.unique(faces[share], return_inverse=True)
         tiles.append((vertices[used], local.reshape(-1, 3)))
     return tiles
 
