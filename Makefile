@@ -14,12 +14,16 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# compileall: an editable install leaves the project's own modules uncompiled, and where
+# PYTHONDONTWRITEBYTECODE is set every command compiles them again (0.03-0.1 s a start).
 $(DEMO_STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[embree]"
+	$(BIN)/python -m compileall -q twin plugins
 	touch $(DEMO_STAMP)
 
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[$(EXTRAS)]"
+	$(BIN)/python -m compileall -q twin plugins
 	touch $(STAMP) $(DEMO_STAMP)
 
 # Exit 1 means the demo ran and some rows are not ok (the table says why): still a finished demo.
