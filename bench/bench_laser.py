@@ -143,20 +143,23 @@ def bench_caster(name: str, params: dict, scene: Scene, frames: np.ndarray,
 
 
 def bench_simulate(plan_path: str, repeat: int) -> None:
-    """The whole `twin simulate` of the plan, maps included, on every core: `repeat` runs in
-    this process (the libraries loaded, the part built), then `repeat` fresh processes of the
-    command and as many that only import what the command imports (their difference is the
-    simulation's own share of a fresh run)."""
+    """The whole `twin simulate` of the plan, maps included, on the cores the command uses
+    (every usable one; TWIN_WORKERS caps it): `repeat` runs in this process (the libraries
+    loaded and the part's geometry cached, its ray-casting scene and coverage grid built again
+    each run), then `repeat` pairs of fresh processes, one running the command and one that only
+    imports what the command's own process imports (not what its map painter imports, beside
+    it). The pairs' differences are the simulation's share of a fresh run, first-use costs
+    (page faults, caches) included."""
     import shutil
     import tempfile
 
     from twin.cli import main as twin_main
-    from twin.parallel import spread_over, usable_cores
+    from twin.parallel import command_workers
 
     out = tempfile.mkdtemp(prefix="bench-laser-sim-")
     args = ["simulate", plan_path, "--out", out]
     try:
-        with spread_over(usable_cores()), contextlib.redirect_stdout(io.StringIO()):
+        with contextlib.redirect_stdout(io.StringIO()):
             twin_main(args)  # the imports and the first world, not counted
             warm = [_timed(lambda: twin_main(args)) for _ in range(repeat)]
         timings = json.loads(Path(out, "timings.json").read_text())
@@ -177,8 +180,8 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
         return (f"{label:<34} least {best:5.2f} s ({cycle / best:5.1f}x real time), "
                 f"median {mid:5.2f} s ({cycle / mid:5.1f}x)")
 
-    work = [a - b for a, b in zip(sorted(fresh), sorted(imports), strict=True)]
-    print(f"\nsimulate {plan_path}, a {cycle:.2f} s cycle, on {usable_cores()} cores, "
+    work = [a - b for a, b in zip(fresh, imports, strict=True)]
+    print(f"\nsimulate {plan_path}, a {cycle:.2f} s cycle, on {command_workers()} cores, "
           f"{repeat} runs each:")
     print(show("warm, in this process", warm))
     print(show("fresh process, the command", fresh))

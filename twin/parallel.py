@@ -20,6 +20,7 @@ import queue
 import threading
 import traceback
 import warnings
+import weakref
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -89,7 +90,7 @@ def fork_map(fn: Callable[[T], R], items: Sequence[T]) -> list[R]:
     except BaseException as exc:  # raised once the children are reaped
         error = exc
     for pid, fd in children:
-        outcome = _collect(pid, fd)
+        outcome = _collect(pid, os.fdopen(fd, "rb"))
         if error is None and isinstance(outcome, BaseException):
             error = outcome
         elif error is None:
@@ -121,6 +122,7 @@ def _fork(fn: Callable[[T], R], share: list[T]) -> tuple[int, int]:
         return pid, read
     try:  # the child: never returns into the parent's code
         os.close(read)
+        _close_inherited()
         _WORKERS.set(1)  # as for the parent's own share
         _send_back(write, lambda: [fn(x) for x in share])
     finally:
@@ -146,9 +148,10 @@ def _send_back(fd: int, work: Callable[[], list]) -> None:
         pipe.write(data)
 
 
-def _collect(pid: int, fd: int) -> list | BaseException:
-    """A child's results (or its exception), once it has ended."""
-    with os.fdopen(fd, "rb") as pipe:
+def _collect(pid: int, pipe: Any) -> list | BaseException:
+    """A child's results (or its exception) from its pipe (a file, closed here), once it has
+    ended."""
+    with pipe:
         data = pipe.read()
     _, status = os.waitpid(pid, 0)
     if not data:
@@ -161,16 +164,22 @@ def _collect(pid: int, fd: int) -> list | BaseException:
     return outcome
 
 
+# The parent's ends of every live `Ahead`'s pipes: a child forked later closes them, or the
+# first child would never see the end of its calls while a later one holds their write end.
+_AHEAD_FDS: set[int] = set()
+
+
 class Ahead:
     """A child forked by `fork_ahead`: `submit` hands it a call (from any thread), run there in
-    the order given; `results` waits for their results. Without a child the calls run here, in
-    `results`."""
+    the order given; `results` waits for their results, once. Without a child the calls run
+    here, in `results`."""
 
     def __init__(self, prepare: Callable[[], object]) -> None:
         self._pid: int | None = None
         self._jobs: Any = None
-        self._done = -1
+        self._done: Any = None
         self._queued: list[tuple[Callable, tuple]] = []
+        self._finished = False
         self._lock = threading.Lock()
         if _WORKERS.get() <= 1 or not hasattr(os, "fork"):
             return
@@ -179,6 +188,7 @@ class Ahead:
         pid = os.fork()
         if pid == 0:
             try:
+                _close_inherited()
                 os.close(jobs_write)
                 os.close(done_read)
                 _WORKERS.set(1)
@@ -187,11 +197,18 @@ class Ahead:
                 os._exit(0)
         os.close(jobs_read)
         os.close(done_write)
-        self._pid, self._jobs, self._done = pid, os.fdopen(jobs_write, "wb"), done_read
+        self._pid, self._jobs = pid, os.fdopen(jobs_write, "wb")
+        self._done = os.fdopen(done_read, "rb")
+        _AHEAD_FDS.update((jobs_write, done_read))
+        # Left without its results (an error on the way, or never used): the child sees the end
+        # of its calls and, its results no longer read, ends; reaped then, or at exit.
+        self._abandon = weakref.finalize(self, _abandon, pid, self._jobs, self._done)
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> None:
         """Queue fn(*args); with a child, fn and args must pickle."""
         with self._lock:
+            if self._finished:
+                raise RuntimeError("Ahead.submit after its results were taken")
             if self._pid is None:
                 self._queued.append((fn, args))
             elif self._jobs is not None:
@@ -199,31 +216,59 @@ class Ahead:
                     pickle.dump((fn, args), self._jobs)
                     self._jobs.flush()
                 except BrokenPipeError:  # the child has ended: `results` tells why
-                    self._jobs = None
+                    self._close_jobs()
 
     def results(self) -> list:
         """The submitted calls' results, in order; the first call's exception is raised here."""
         with self._lock:
+            if self._finished:
+                raise RuntimeError("Ahead.results taken twice")
+            self._finished = True
             if self._pid is None:
                 queued, self._queued = self._queued, []
                 return [fn(*args) for fn, args in queued]
-            if self._jobs is not None:
-                with contextlib.suppress(BrokenPipeError):
-                    self._jobs.close()
-                self._jobs = None
-            pid, self._pid = self._pid, None
-        outcome = _collect(pid, self._done)
+            self._close_jobs()
+        _AHEAD_FDS.discard(self._done.fileno())
+        outcome = _collect(self._pid, self._done)
+        self._abandon.detach()
+        self._pid = None
         if isinstance(outcome, BaseException):
             raise outcome
         return outcome
+
+    def _close_jobs(self) -> None:
+        if self._jobs is not None:
+            _AHEAD_FDS.discard(self._jobs.fileno())
+            with contextlib.suppress(BrokenPipeError):
+                self._jobs.close()
+            self._jobs = None
 
     def __enter__(self) -> Ahead:
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._pid is not None:  # left early: the child is still reaped, its work dropped
-            with contextlib.suppress(BaseException):
-                self.results()
+        if self._pid is not None:
+            self._finished = True
+            self._abandon()
+            self._pid = None
+
+
+def _abandon(pid: int, jobs: Any, done: Any) -> None:
+    for pipe in (jobs, done):
+        if not pipe.closed:
+            _AHEAD_FDS.discard(pipe.fileno())
+            with contextlib.suppress(OSError):
+                pipe.close()
+    with contextlib.suppress(ChildProcessError):
+        os.waitpid(pid, 0)
+
+
+def _close_inherited() -> None:
+    """In a forked child: close the parent's ends of the live `Ahead` pipes."""
+    for fd in list(_AHEAD_FDS):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _AHEAD_FDS.clear()
 
 
 def fork_ahead(prepare: Callable[[], object] = lambda: None) -> Ahead:
@@ -243,13 +288,17 @@ def _serve(prepare: Callable[[], object], jobs_fd: int, done_fd: int) -> None:
     inbox: queue.Queue = queue.Queue()
 
     def read() -> None:
-        with os.fdopen(jobs_fd, "rb") as jobs:
-            while True:
-                try:
-                    inbox.put(pickle.load(jobs))
-                except EOFError:
-                    break
-        inbox.put(None)
+        try:
+            with os.fdopen(jobs_fd, "rb") as jobs:
+                while True:
+                    try:
+                        inbox.put(pickle.load(jobs))
+                    except EOFError:
+                        break
+        except BaseException as exc:  # a call that cannot be read, a parent gone mid-call
+            inbox.put(exc)
+        finally:
+            inbox.put(None)
 
     threading.Thread(target=read, daemon=True).start()
     # A failed preparation is not reported: the call that needs it fails again, with its error.
@@ -259,6 +308,8 @@ def _serve(prepare: Callable[[], object], jobs_fd: int, done_fd: int) -> None:
     def work() -> list:
         results = []
         while (job := inbox.get()) is not None:
+            if isinstance(job, BaseException):
+                raise job
             fn, args = job
             results.append(fn(*args))
         return results

@@ -143,6 +143,57 @@ def test_fork_ahead_reports_a_killed_child_and_reaps_one_left_early():
         os.waitpid(pid, os.WNOHANG)  # already reaped
 
 
+def _refuse_to_load():
+    raise ValueError("this call cannot be read")
+
+
+class _BadOnLoad:
+    """Pickles here, fails to unpickle there."""
+
+    def __reduce__(self):
+        return (_refuse_to_load, ())
+
+
+def test_fork_ahead_reports_a_call_its_child_cannot_read():
+    with spread_over(2), fork_ahead() as ahead:
+        ahead.submit(abs, -1)
+        ahead.submit(id, _BadOnLoad())
+        ahead.submit(abs, -2)
+        with pytest.raises(ValueError, match="cannot be read"):
+            ahead.results()
+
+
+def test_two_children_ahead_at_once_each_end():
+    with spread_over(2), fork_ahead() as first, fork_ahead() as second:
+        first.submit(abs, -1)
+        second.submit(abs, -2)
+        assert first.results() == [1]  # the second child holds no end of the first's pipes
+        assert second.results() == [2]
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_results_are_taken_once(workers):
+    with spread_over(workers), fork_ahead() as ahead:
+        ahead.submit(abs, -1)
+        assert ahead.results() == [1]
+        with pytest.raises(RuntimeError, match="taken twice"):
+            ahead.results()
+        with pytest.raises(RuntimeError, match="after its results"):
+            ahead.submit(abs, -2)
+
+
+def test_an_ahead_dropped_unused_is_reaped():
+    import gc
+
+    with spread_over(2):
+        ahead = fork_ahead()
+    pid = ahead._pid
+    del ahead
+    gc.collect()
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pid, os.WNOHANG)
+
+
 def _kill_self():
     os.kill(os.getpid(), signal.SIGKILL)
 

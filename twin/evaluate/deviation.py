@@ -118,13 +118,8 @@ def _near_cells(points_xy: np.ndarray, xy: np.ndarray, radius: float) -> np.ndar
 
     cmm = np.column_stack([cells(xy, 0), cells(xy, 1)])
     around = np.concatenate([cmm + np.array([i, j]) for i in (-1, 0, 1) for j in (-1, 0, 1)])
-    near = around[:, 0] * span + around[:, 1]
-    ids = cells(points_xy, 0) * span + cells(points_xy, 1)
-    # A table over the cell ids (>= 0: `lo` is two cells below every coordinate): one gather,
-    # where np.isin would sort the whole cloud's ids.
-    wanted = np.zeros(max(int(ids.max()), int(near.max(initial=0))) + 1, dtype=bool)
-    wanted[near] = True
-    return np.flatnonzero(wanted[ids])
+    near = np.unique(around[:, 0] * span + around[:, 1])
+    return np.flatnonzero(np.isin(cells(points_xy, 0) * span + cells(points_xy, 1), near))
 
 
 def stats_mm(deviation: np.ndarray) -> dict[str, Any]:

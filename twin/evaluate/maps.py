@@ -109,11 +109,11 @@ def raster_mean(xy: np.ndarray, values: np.ndarray, min_pixel: float = 0.0,
     nx, ny = (max(int(np.ceil((h - low) / size)), 1) for low, h in zip(lo, hi, strict=True))
     edges = [np.linspace(lo[0], lo[0] + nx * size, nx + 1),
              np.linspace(lo[1], lo[1] + ny * size, ny + 1)]
-    # histogram2d's binning (a value on the last edge in the last bin), done once for the sums
-    # and the counts rather than once each.
-    col, row = (np.searchsorted(e, xy[:, j], side="right") - 1 for j, e in enumerate(edges))
-    col[xy[:, 0] == edges[0][-1]] -= 1
-    row[xy[:, 1] == edges[1][-1]] -= 1
+    # histogram2d's binning, done once for the sums and the counts rather than once each; a
+    # value at or beyond the last edge goes to the last pixel (the edges' sum can round to just
+    # below the highest value, where histogram2d would drop it).
+    col, row = (np.minimum(np.searchsorted(e, xy[:, j], side="right") - 1, len(e) - 2)
+                for j, e in enumerate(edges))
     pixel = row * nx + col
     total = np.bincount(pixel, values, minlength=nx * ny).reshape(ny, nx)
     count = np.bincount(pixel, minlength=nx * ny).reshape(ny, nx)

@@ -18,6 +18,7 @@ same plan and seed give the same report and the same cloud.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 from collections.abc import Callable
@@ -336,7 +337,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     # Threads beside the main one: coverage (a KD-tree) and the PLY file beside the deviation
     # and the tracker (ray casts). All release the GIL for most of their time.
     painter = prep.painter if options.maps else None
-    with ThreadPoolExecutor(2) as pool:
+    with painter or contextlib.nullcontext(), ThreadPoolExecutor(2) as pool:
         scanner = options.emulated_scanner(plan.scanner)
         optics = ScannerOptics.from_spec(scanner)
         times, frames, joints = laser_frames(trajectory, scanner.profile_rate_hz,
@@ -359,9 +360,9 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
         dev = deviation(cloud.points, surface, scene_caster, rng, lines=options.cmm,
                         fit=options.deviation_fit, body=PART_BODY,
                         cad_z=known_cad_z(surface, cloud.points, cloud.normals, result.face_z))
-        if painter is not None and len(cloud):
-            pool.submit(_paint, painter, deviation_map, dev, cloud.points,
-                        out / MAP_FILES["deviation_map"])
+        painting = (pool.submit(_paint, painter, deviation_map, dev, cloud.points,
+                                out / MAP_FILES["deviation_map"])
+                    if painter is not None and len(cloud) else None)
         tracking = None
         if options.tracker is not False and len(frames):
             tracker = (options.tracker if isinstance(options.tracker, Tracker)
@@ -372,11 +373,12 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
             tracking = {**tracker.to_dict(), **tracking_report(seen, times, frames)}
         cov = covering.result()
         files = {"cloud": written.result().name}
-    evaluated = time.perf_counter()
-    if painter is not None:
-        with painter:
+        if painting is not None:
+            painting.result()
+        evaluated = time.perf_counter()
+        if painter is not None:
             drawn = {path.name for path in painter.results()}
-        files.update({key: name for key, name in MAP_FILES.items() if name in drawn})
+            files.update({key: name for key, name in MAP_FILES.items() if name in drawn})
     report: dict[str, Any] = {
         "points_captured": len(cloud),
         **cov.to_report(),
