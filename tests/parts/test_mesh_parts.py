@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from twin.errors import InputError
@@ -68,6 +68,8 @@ def test_closed_solid_scans_only_the_top(solid, exact):
 
 @settings(max_examples=40, deadline=None)
 @given(a=st.floats(0.0, 1.0), t=st.floats(0.0, 1.0), offset=st.floats(-2e-3, 2e-3))
+# At the rim, 0.1 mm under: trimesh's closest point said 0.1096 mm (its tie-break).
+@example(a=0.07948363400805648, t=0.0, offset=-0.00010217454227765227)
 def test_any_section_point_is_on_its_plane_and_the_mesh(solid, a, t, offset):
     x0, x1 = solid.sweep_range()
     x = x0 + a * (x1 - x0)
@@ -179,3 +181,23 @@ def test_bad_meshes_are_refused(tmp_path):
     with pytest.raises(InputError, match="--faces all"):
         load_part(str(down))
     assert load_part(str(down), faces="all").section(0.05).normals(np.array([0.5]))[0, 2] > 0.99
+
+
+def test_closest_points_are_the_nearest_of_all_faces(solid):
+    from trimesh.triangles import closest_point
+
+    from twin.parts.mesh import closest_on_mesh
+
+    mesh = solid.scanned
+    rng = np.random.default_rng(3)
+    faces = rng.integers(0, len(mesh.faces), 40)
+    on = np.einsum("nk,nkj->nj", rng.dirichlet([1, 1, 1], 40), mesh.triangles[faces])
+    # 0.05-1 mm off the surface: where trimesh's own tie-break picked farther faces.
+    points = on + rng.normal(0.0, 3e-4, (40, 3))
+    feet, dist, tri = closest_on_mesh(mesh, points)
+    for p, f, d, k in zip(points, feet, dist, tri, strict=True):
+        every = np.linalg.norm(closest_point(mesh.triangles, np.repeat(p[None], len(mesh.faces),
+                                                                      axis=0)) - p, axis=1)
+        assert d == pytest.approx(every.min(), abs=1e-15)
+        assert np.linalg.norm(f - p) == pytest.approx(d, abs=1e-15)
+        assert every[k] == pytest.approx(d, abs=1e-15)

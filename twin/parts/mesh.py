@@ -293,24 +293,41 @@ class MeshSurface(Surface):
         lo, hi = self.scanned.bounds[:, 1]
         return self._slice(1, 0.5 * float(lo + hi), order_axis=0)
 
-    @cached_property
-    def _proximity(self):
-        import trimesh
-
-        return trimesh.proximity.ProximityQuery(self.scanned)
-
     def distance(self, points: np.ndarray) -> np.ndarray:
-        pts = np.asarray(points, dtype=float).reshape(-1, 3)
-        return np.asarray(self._proximity.on_surface(pts)[1])
+        return closest_on_mesh(self.scanned, np.asarray(points, dtype=float).reshape(-1, 3))[1]
 
     def normals_at(self, points: np.ndarray) -> np.ndarray:
         """The sections' normals at the closest points: interpolated vertex normals are
         continuous across edges, so the face the query lands in does not matter."""
-        foot, _, tri = self._proximity.on_surface(np.asarray(points, dtype=float).reshape(-1, 3))
+        foot, _, tri = closest_on_mesh(self.scanned,
+                                       np.asarray(points, dtype=float).reshape(-1, 3))
         return self._interpolated_normals(foot, tri)
 
     def to_mesh(self):
         return self._whole.copy()
+
+
+def closest_on_mesh(mesh, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The closest point of a trimesh `mesh` to each of `points` (n, 3) float: feet (n, 3),
+    distances (n,) and face indices (n,) int (the first of equally near faces).
+
+    trimesh.proximity.closest_point's candidates, but not its tie-break: that compares squared
+    distances with a length tolerance (1e-8), so in metres two faces 0.1 to 1 mm away count as
+    tied when their squared distances differ by less than 1e-8, and the one facing the point
+    wins, however much farther it is (seen: 0.1096 mm where the nearest face is 0.1022 mm away).
+    """
+    import trimesh
+
+    candidates = trimesh.proximity.nearby_faces(mesh, points)
+    counts = np.fromiter(map(len, candidates), dtype=np.int64, count=len(candidates))
+    faces = np.concatenate(candidates).astype(np.int64)
+    owner = np.repeat(np.arange(len(points)), counts)
+    feet = trimesh.triangles.closest_point(np.asarray(mesh.triangles)[faces], points[owner])
+    d2 = np.einsum("ij,ij->i", feet - points[owner], feet - points[owner])
+    # Each point's candidates by distance, ties in candidate order; its first is the nearest
+    # (a point has at least one: the faces of its nearest vertex).
+    best = np.lexsort((d2, owner))[np.cumsum(counts) - counts]
+    return feet[best], np.sqrt(d2[best]), faces[best]
 
 
 def check_manifold(mesh, what: str) -> None:
