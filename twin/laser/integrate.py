@@ -254,12 +254,14 @@ def _static_caster(caster: SceneRayCaster, surface: Surface, cell: Cell) -> Scen
 
 @dataclass(frozen=True, eq=False)
 class StaticPrep:
-    """What the laser stage needs of the part and the cell whatever the trajectory, being made
-    in threads: the scanned surface for coverage, the caster bound to the static scene and the
-    robot's link meshes (futures of `scanned_surface`, `_static_caster` and `link_meshes`), and
-    that caster unbound; and the
-    painter of the maps (None without maps), a child getting ready beside them (`fork_ahead`:
-    inside `spread_over` only; otherwise the maps are drawn here)."""
+    """What the laser stage needs of the part and the cell whatever the trajectory.
+
+    caster : the ray caster, unbound. scanned_part, static, links : futures (threads) of the
+        scanned surface for coverage (`scanned_surface`), the caster bound to the static scene
+        (`_static_caster`) and the robot's link meshes (`link_meshes`).
+    painter : the maps' painter (None without maps), a child getting ready beside them
+        (`fork_ahead`: inside `spread_over` only; otherwise the maps are drawn here).
+    """
 
     caster: SceneRayCaster
     scanned_part: Future
@@ -269,8 +271,10 @@ class StaticPrep:
 
 
 def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> StaticPrep:
-    """Start the trajectory-independent preparation (see `StaticPrep`) in two threads: begun
-    before `simulate`, it runs beside the robot twin's own single-threaded work."""
+    """Start the trajectory-independent preparation (see `StaticPrep`): begun before
+    `simulate`, it runs beside the robot twin's work. Both hold the interpreter lock most of the
+    time, so the threads gain little (measured: no clear difference against running them here
+    first); the painter, a process of its own, gains its imports."""
     from ..registry import default_host
 
     caster = default_host().create("raycasters", options.raycaster)
