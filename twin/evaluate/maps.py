@@ -71,7 +71,9 @@ def map_figure(view: TopView) -> Any:
         ax.plot(view.crosses[:, 0], view.crosses[:, 1], "x", color="magenta", markersize=3,
                 label=view.crosses_label)
         ax.legend(loc="upper right", fontsize=7)
-    ax.set_title(view.title)
+    ax.set_title(view.title, wrap=True)  # wrapped where a narrow map leaves a narrow figure
+    if ax.get_position().width * fig.get_figwidth() < NARROW:
+        ax.tick_params(axis="x", labelrotation=90)
     return fig
 
 
@@ -130,6 +132,7 @@ def raster_mean(xy: np.ndarray, values: np.ndarray, min_pixel: float = 0.0,
 LEFT, RIGHT, BOTTOM, TOP = 0.85, 1.45, 0.6, 0.45
 MAP_WIDTH, MAX_MAP_HEIGHT, MIN_FIGURE = 6.7, 9.0, (5.5, 2.5)
 BAR_GAP, BAR_WIDTH, BAR_SHARE = 0.2, 0.18, 0.8
+NARROW = 1.5  # inches: a map narrower than this has its x tick labels upright, so they fit
 
 
 def new_figure(extent: list[float]) -> tuple[Any, Any, Any]:
