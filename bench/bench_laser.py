@@ -175,8 +175,10 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
     finally:
         shutil.rmtree(out, ignore_errors=True)
 
-    def show(label: str, walls: list[float]) -> str:
+    def show(label: str, walls: list[float], against_cycle: bool = True) -> str:
         best, mid = min(walls), float(np.median(walls))
+        if not against_cycle:
+            return f"{label:<34} least {best:5.2f} s, median {mid:5.2f} s"
         return (f"{label:<34} least {best:5.2f} s ({cycle / best:5.1f}x real time), "
                 f"median {mid:5.2f} s ({cycle / mid:5.1f}x)")
 
@@ -185,7 +187,7 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
           f"{repeat} runs each:")
     print(show("warm, in this process", warm))
     print(show("fresh process, the command", fresh))
-    print(show("fresh process, its imports only", imports).split(" (")[0])
+    print(show("fresh process, its imports only", imports, against_cycle=False))
     print(show("fresh process minus its imports", work))
     print(f"last warm run: laser setup {timings['laser_setup_s']:.2f} s, emulation "
           f"{timings['laser_emulation_s']:.2f} s for {timings['laser_scan_time_s']:.2f} s of "

@@ -111,20 +111,32 @@ def fork_rows(fn: Callable[[np.ndarray], np.ndarray], rows: np.ndarray) -> np.nd
 
 def _fork(fn: Callable[[T], R], share: list[T]) -> tuple[int, int]:
     read, write = os.pipe()
+    pid = _fork_child(lambda: _send_back(write, lambda: [fn(x) for x in share]),
+                      opened=(read, write), parents=(read,))
+    os.close(write)
+    return pid, read
+
+
+def _fork_child(run: Callable[[], None], opened: tuple[int, ...], parents: tuple[int, ...]
+                ) -> int:
+    """Fork a child that runs `run` on one worker (as the parent's own share does) and ends,
+    never returning into the parent's code; its pid. The child closes `parents` (the parent's
+    ends of the pipes in `opened`) and the live `Ahead` pipes; `opened` are closed here if the
+    fork fails."""
     try:
         pid = os.fork()
     except OSError:
-        os.close(read)
-        os.close(write)
+        for fd in opened:
+            os.close(fd)
         raise
     if pid:
-        os.close(write)
-        return pid, read
-    try:  # the child: never returns into the parent's code
-        os.close(read)
+        return pid
+    try:
+        for fd in parents:
+            os.close(fd)
         _close_inherited()
-        _WORKERS.set(1)  # as for the parent's own share
-        _send_back(write, lambda: [fn(x) for x in share])
+        _WORKERS.set(1)
+        run()
     finally:
         os._exit(0)
 
@@ -185,16 +197,9 @@ class Ahead:
             return
         jobs_read, jobs_write = os.pipe()
         done_read, done_write = os.pipe()
-        pid = os.fork()
-        if pid == 0:
-            try:
-                _close_inherited()
-                os.close(jobs_write)
-                os.close(done_read)
-                _WORKERS.set(1)
-                _serve(prepare, jobs_read, done_write)
-            finally:
-                os._exit(0)
+        pid = _fork_child(lambda: _serve(prepare, jobs_read, done_write),
+                          opened=(jobs_read, jobs_write, done_read, done_write),
+                          parents=(jobs_write, done_read))
         os.close(jobs_read)
         os.close(done_write)
         self._pid, self._jobs = pid, os.fdopen(jobs_write, "wb")

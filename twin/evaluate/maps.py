@@ -78,8 +78,8 @@ def map_figure(view: TopView) -> Any:
 
 
 def prepare_matplotlib() -> None:
-    """Import what `draw_map` needs and draw once (fonts, the renderer: about 0.6 s in all), so
-    that a child getting ready ahead of its work draws its first map as fast as the next."""
+    """Import what `draw_map` needs (half a second) and draw once (fonts, the renderer), so that
+    a child getting ready ahead of its work draws its first map as fast as the next."""
     image = np.linspace(0.0, 1.0, 12).reshape(3, 4)
     view = TopView(image, [0.0, 4.0, 0.0, 3.0], ("#d62728", "#2ca02c"), 0.0, 1.0, "x (mm)",
                    "0123456789 mm %", boxes=((1.0, 1.0, 2.0, 2.0),),

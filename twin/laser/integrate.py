@@ -41,7 +41,7 @@ from ..evaluate.coverage import (
     scanned_surface,
 )
 from ..evaluate.deviation import FITS, CmmLines, deviation, deviation_map
-from ..evaluate.maps import TopView, draw_map, prepare_matplotlib
+from ..evaluate.maps import draw_map, prepare_matplotlib
 from ..parallel import Ahead, fork_ahead
 from .cloud import write_ply
 from .emulate import Mover, emulate_detailed, frames_at, profile_times
@@ -272,9 +272,9 @@ class StaticPrep:
 
 def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> StaticPrep:
     """Start the trajectory-independent preparation (see `StaticPrep`): begun before
-    `simulate`, it runs beside the robot twin's work. Both hold the interpreter lock most of the
-    time, so the threads gain little (measured: no clear difference against running them here
-    first); the painter, a process of its own, gains its imports."""
+    `simulate`, it runs beside the robot twin's work. The threads gain little (measured: no
+    clear difference against running them here first); the painter, a process of its own,
+    takes its imports off this one."""
     from ..registry import default_host
 
     caster = default_host().create("raycasters", options.raycaster)
@@ -308,17 +308,12 @@ def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayC
 
 def _cover(scanned_part: Future, points: np.ndarray, painter: Ahead | None, out: Path
            ) -> Coverage:
-    """The coverage of `points`, its map handed to `painter` at once."""
+    """The coverage of `points`, its map handed to `painter` at once (in a child, it is drawn
+    while the deviation is measured)."""
     cov = coverage_of(scanned_part.result(), points)
     if painter is not None:
-        _paint(painter, coverage_map, cov, out / MAP_FILES["coverage_map"])
+        painter.submit(draw_map, coverage_map(cov), out / MAP_FILES["coverage_map"])
     return cov
-
-
-def _paint(painter: Ahead, view: Callable[..., TopView], *args: Any) -> None:
-    """Hand the map `view(*args[:-1])` to `painter`, to be drawn to the path `args[-1]`: in a
-    thread beside the main one's work, and a child draws it meanwhile (`fork_ahead`)."""
-    painter.submit(draw_map, view(*args[:-1]), args[-1])
 
 
 def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Trajectory,
@@ -340,7 +335,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     caster, scanned_part = prep.caster, prep.scanned_part
     # Threads beside the main one: coverage (a KD-tree) and the PLY file beside the deviation
     # and the tracker (ray casts). All release the GIL for most of their time.
-    painter = prep.painter if options.maps else None
+    painter = prep.painter
     with painter or contextlib.nullcontext(), ThreadPoolExecutor(2) as pool:
         scanner = options.emulated_scanner(plan.scanner)
         optics = ScannerOptics.from_spec(scanner)
@@ -364,8 +359,8 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
         dev = deviation(cloud.points, surface, scene_caster, rng, lines=options.cmm,
                         fit=options.deviation_fit, body=PART_BODY,
                         cad_z=known_cad_z(surface, cloud.points, cloud.normals, result.face_z))
-        painting = (pool.submit(_paint, painter, deviation_map, dev, cloud.points,
-                                out / MAP_FILES["deviation_map"])
+        painting = (pool.submit(lambda: painter.submit(draw_map, deviation_map(dev, cloud.points),
+                                                       out / MAP_FILES["deviation_map"]))
                     if painter is not None and len(cloud) else None)
         tracking = None
         if options.tracker is not False and len(frames):
@@ -403,8 +398,9 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     done = time.perf_counter()
     scan_time = len(frames) / scanner.profile_rate_hz
     timings = {"laser_setup_s": emulated - started, "laser_emulation_s": scanned - emulated,
-               # The maps' pixels, and their drawing where it is not done by then in a child.
-               "laser_evaluation_s": evaluated - scanned, "laser_maps_s": done - evaluated,
+               "laser_evaluation_s": evaluated - scanned,  # the maps' pixels included
+               # Waiting for the painter, or drawing here without one.
+               "laser_maps_s": done - evaluated,
                "laser_scan_time_s": scan_time,
                "laser_emulation_over_scan_time": (scanned - emulated) / max(scan_time, 1e-9)}
     return LaserOutcome(report=report, timings=timings)

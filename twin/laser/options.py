@@ -16,7 +16,6 @@ if TYPE_CHECKING:
     from .integrate import LaserOptions
 
 DURING = ("scan", "all")
-DEFAULT_RADIUS_MM = DEFAULT_RADIUS * 1e3
 
 
 def add_arguments(parser: Any) -> None:
@@ -28,7 +27,7 @@ def add_arguments(parser: Any) -> None:
                        help="ray caster plugin: embree (default, fast) or pybullet")
     group.add_argument("--seed", type=int, default=None,
                        help="seed of the scanner noise (default: the plan's seed)")
-    group.add_argument("--coverage-radius-mm", type=float, default=DEFAULT_RADIUS_MM,
+    group.add_argument("--coverage-radius-mm", type=float, default=DEFAULT_RADIUS * 1e3,
                        help="a surface point is covered with a captured point this close "
                             "(default 1 mm)")
     group.add_argument("--cmm-lines", metavar="NX,NY", default="5,5",

@@ -294,13 +294,12 @@ class MeshSurface(Surface):
         return self._slice(1, 0.5 * float(lo + hi), order_axis=0)
 
     def distance(self, points: np.ndarray) -> np.ndarray:
-        return closest_on_mesh(self.scanned, np.asarray(points, dtype=float).reshape(-1, 3))[1]
+        return closest_on_mesh(self.scanned, points)[1]
 
     def normals_at(self, points: np.ndarray) -> np.ndarray:
         """The sections' normals at the closest points: interpolated vertex normals are
         continuous across edges, so the face the query lands in does not matter."""
-        foot, _, tri = closest_on_mesh(self.scanned,
-                                       np.asarray(points, dtype=float).reshape(-1, 3))
+        foot, _, tri = closest_on_mesh(self.scanned, points)
         return self._interpolated_normals(foot, tri)
 
     def to_mesh(self):
@@ -318,6 +317,7 @@ def closest_on_mesh(mesh, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     """
     import trimesh
 
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
     candidates = trimesh.proximity.nearby_faces(mesh, points)
     counts = np.fromiter(map(len, candidates), dtype=np.int64, count=len(candidates))
     faces = np.concatenate(candidates).astype(np.int64)
