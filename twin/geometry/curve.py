@@ -8,9 +8,12 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicHermiteSpline
 
 _ARC_TABLE = 4097
 
@@ -38,6 +41,8 @@ class Curve(ABC):
 
     @cached_property
     def _arc_table(self) -> tuple[CubicHermiteSpline, CubicHermiteSpline]:
+        from scipy.interpolate import CubicHermiteSpline  # here: simulating needs no curves
+
         # s(t) on a fine grid by the end-corrected trapezoid rule (O(h^4)), interpolated by cubic
         # Hermite splines that use the exact speed as slope, both ways: t -> s and s -> t are
         # then exact to ~1e-12 relative for smooth curves, and monotone.

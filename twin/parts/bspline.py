@@ -11,16 +11,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import BSpline
-from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry.curve import Curve
 from .surface import Surface
+
+if TYPE_CHECKING:
+    from scipy.interpolate import BSpline
 
 # Parameter grid of the closest-point start: ~4 mm spacing on a 500 mm part keeps every start
 # inside the Newton basin of its foot point even in a 10 mm fold.
@@ -183,7 +184,6 @@ class BSplineSurface(Surface):
         self.u_range = (float(self.knots_u[p]), float(self.knots_u[-p - 1]))
         self.v_range = (float(self.knots_v[q]), float(self.knots_v[-q - 1]))
         self._basis = (KnotBasis(self.knots_u, p), KnotBasis(self.knots_v, q))
-        self._x_of_u = BSpline(self.knots_u, xs, p)
         # Rows have increasing x and columns increasing y, so S_u x S_v points to +Z where the
         # part is a height field; the sign is measured rather than assumed for other layouts.
         _, su, sv = self.grid_partials(*self.grid_params(33, 33), order=1)
@@ -263,16 +263,27 @@ class BSplineSurface(Surface):
             return self.u_range[0]
         if x >= x1:
             return self.u_range[1]
-        return float(brentq(lambda u: float(self._x_of_u(u)) - x, *self.u_range,
+        from scipy.optimize import brentq  # here: simulating a plan never looks for sections
+
+        x_of_u = self._x_of_u
+        return float(brentq(lambda u: float(x_of_u(u)) - x, *self.u_range,
                             xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
 
     # --- the Surface interface --------------------------------------------------------------
+
+    @cached_property
+    def _x_of_u(self) -> BSpline:
+        from scipy.interpolate import BSpline
+
+        return BSpline(self.knots_u, self.control_net[:, 0, 0], self.degree[0])
 
     def sweep_range(self) -> tuple[float, float]:
         return float(self.control_net[0, 0, 0]), float(self.control_net[-1, 0, 0])
 
     def _iso_line(self, fixed: int, w: float) -> IsoCurve:
         """The line where parameter `fixed` (0: u, 1: v) equals w, running along the other."""
+        from scipy.interpolate import BSpline  # here: 0.2 s of imports that simulating skips
+
         net = self.control_net if fixed == 0 else np.swapaxes(self.control_net, 0, 1)
         idx, (b0, b1) = self._basis[fixed].local(np.array([w]), 1)
         run = self._basis[1 - fixed]
