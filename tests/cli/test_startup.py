@@ -37,3 +37,24 @@ def test_parser_plugins_and_a_refused_input_import_no_heavy_library(tmp_path):
     assert seen["codes"] == [2, 2] and seen["err"].count("plan file not found") == 2
     assert seen["heavy"] == []
 
+
+
+BLAS_PROBE = """
+import os, sys
+from twin.cli import main
+before = "numpy" in sys.modules
+main(["parts"])
+import numpy  # noqa: F401 - loaded by then; its BLAS read the variable when it loaded
+print(before, os.environ.get("OPENBLAS_NUM_THREADS"))
+"""
+
+
+def test_a_command_runs_one_blas_thread_unless_the_user_asks_for_more():
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    runs = [subprocess.run([sys.executable, "-c", BLAS_PROBE], capture_output=True, text=True,
+                           timeout=120, env={**env, **extra})
+            for extra in ({}, {"OPENBLAS_NUM_THREADS": "3"})]
+    assert [r.returncode for r in runs] == [0, 0], [r.stderr for r in runs]
+    assert [r.stdout.split()[-2:] for r in runs] == [["False", "1"], ["False", "3"]]

@@ -47,7 +47,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# One BLAS thread, read when numpy loads (so set before; a value the user exported wins): the
+# commands spread their own work over the cores, in threads and forked children, and OpenBLAS
+# threads on the many small products beside them only take those cores from it (measured on
+# the default plan's simulation: 0.6 of 4.5 CPU-seconds, the wall time 2-11 % shorter).
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    for key, value in BLAS_THREADS.items():
+        os.environ.setdefault(key, value)
     args = build_parser().parse_args(argv)
     try:
         with warnings.catch_warnings(record=True) as held:
