@@ -17,6 +17,7 @@ import contextlib
 import io
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -149,7 +150,10 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
     each run), then `repeat` pairs of fresh processes, one running the command and one that only
     imports what the command's own process imports (not what its map painter imports, beside
     it). The pairs' differences are the simulation's share of a fresh run, first-use costs
-    (page faults, caches) included."""
+    (page faults, caches) included. Each run's timings.json also gives the share of the robot
+    twin and the laser emulation alone (before coverage, deviation, tracker and maps), and the
+    fresh runs' CPU seconds (all their threads and children) show how much of two cores the
+    command keeps busy."""
     import shutil
     import tempfile
 
@@ -158,19 +162,30 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
 
     out = tempfile.mkdtemp(prefix="bench-laser-sim-")
     args = ["simulate", plan_path, "--out", out]
+
+    def twin_and_laser() -> float:
+        t = json.loads(Path(out, "timings.json").read_text())
+        return t["simulate_s"] - t["laser_evaluation_s"] - t["laser_maps_s"]
+
     try:
         with contextlib.redirect_stdout(io.StringIO()):
             twin_main(args)  # the imports and the first world, not counted
-            warm = [_timed(lambda: twin_main(args)) for _ in range(repeat)]
+            warm, warm_share = [], []
+            for _ in range(repeat):
+                warm.append(_timed(lambda: twin_main(args)))
+                warm_share.append(twin_and_laser())
         timings = json.loads(Path(out, "timings.json").read_text())
         cycle = json.loads(Path(out, "report.json").read_text())["cycle_time_s"]
         modules = _modules_of_a_run(args)
         command = f"from twin.cli import main; main({args!r})"
         only_imports = (f"import importlib\nfor m in {modules!r}:\n"
                         "    try: importlib.import_module(m)\n    except Exception: pass")
-        fresh, imports = [], []
+        fresh, imports, fresh_share, cpu = [], [], [], []
         for _ in range(repeat):  # interleaved: a machine's drift touches both alike
+            before = _children_cpu()
             fresh.append(_timed(lambda: _python(command)))
+            cpu.append(_children_cpu() - before)
+            fresh_share.append(twin_and_laser())
             imports.append(_timed(lambda: _python(only_imports)))
     finally:
         shutil.rmtree(out, ignore_errors=True)
@@ -186,7 +201,10 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
     print(f"\nsimulate {plan_path}, a {cycle:.2f} s cycle, on {command_workers()} cores, "
           f"{repeat} runs each:")
     print(show("warm, in this process", warm))
+    print(show("  of which robot twin + emulation", warm_share))
     print(show("fresh process, the command", fresh))
+    print(show("  of which robot twin + emulation", fresh_share))
+    print(show("fresh process, its CPU seconds", cpu, against_cycle=False))
     print(show("fresh process, its imports only", imports, against_cycle=False))
     print(show("fresh process minus its imports", work))
     print(f"last warm run: laser setup {timings['laser_setup_s']:.2f} s, emulation "
@@ -194,6 +212,12 @@ def bench_simulate(plan_path: str, repeat: int) -> None:
           f"scanning ({1 / timings['laser_emulation_over_scan_time']:.1f}x), evaluation "
           f"{timings['laser_evaluation_s']:.2f} s, then waiting for the maps "
           f"{timings['laser_maps_s']:.2f} s")
+
+
+def _children_cpu() -> float:
+    """CPU seconds of every child this process has waited for (and theirs), so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def _timed(fn: Callable[[], Any]) -> float:
