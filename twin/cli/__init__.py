@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
 # One BLAS thread, read when numpy loads (so set before; a value the user exported wins): the
 # commands spread their own work over the cores, in threads and forked children, and OpenBLAS
 # threads on the many small products beside them only take those cores from it (measured on
-# the default plan's fresh simulation: 0.2-0.8 of ~4.5 CPU-seconds less over 12 paired runs,
+# the default plan's fresh simulation: 0.2-0.8 of ~4.5 CPU-seconds less over 8 paired runs,
 # median wall time 3.32 s against 3.82 s over 8 interleaved ones).
 BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
 
