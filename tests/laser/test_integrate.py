@@ -126,7 +126,7 @@ def test_link_poses_match_the_world(setup):
             for name in names:
                 # PyBullet keeps link frames in single precision (5e-8 m seen on tool0).
                 np.testing.assert_allclose(poses[name][k], world.link_pose(name), atol=2e-7)
-        movers = robot_movers(world, cell, joints, default_host().create("raycasters", "embree"),
+        movers = robot_movers(cell, joints, default_host().create("raycasters", "embree"),
                               link_meshes(cell.robot.urdf_path))
     assert len(movers) == len(names)
     np.testing.assert_allclose(movers[0].poses, cell.part_T_base @ poses[names[0]], atol=1e-12)

@@ -23,6 +23,7 @@ import warnings
 from collections.abc import Sequence
 
 from ..errors import InputError, TwinError
+from ..parallel import one_blas_thread
 
 INTERNAL_ERROR = 3
 BROKEN_PIPE = 141
@@ -47,17 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# One BLAS thread, read when numpy loads (so set before; a value the user exported wins): the
-# commands spread their own work over the cores, in threads and forked children, and OpenBLAS
-# threads on the many small products beside them only take those cores from it (measured on
-# the default plan's fresh simulation: 0.2-0.8 of ~4.5 CPU-seconds less over 8 paired runs,
-# median wall time 3.32 s against 3.82 s over 8 interleaved ones).
-BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1"}
-
-
 def main(argv: Sequence[str] | None = None) -> int:
-    for key, value in BLAS_THREADS.items():
-        os.environ.setdefault(key, value)
+    one_blas_thread()
     args = build_parser().parse_args(argv)
     try:
         with warnings.catch_warnings(record=True) as held:

@@ -218,9 +218,9 @@ def deviation_map(dev: Deviation, points: np.ndarray, title: str = "") -> TopVie
     points : (n, 3) float, the cloud `dev` was measured on, m.
     """
     ok = np.isfinite(dev.cloud)
-    image, extent = raster_mean(points[ok, :2], dev.cloud[ok] / MM, min_pixel=0.8e-3)
-    finite = np.abs(dev.cloud[ok]) / MM
-    limit = float(np.percentile(finite, 99.5)) if len(finite) else 0.1
+    finite = dev.cloud[ok] / MM
+    image, extent = raster_mean(points[ok, :2], finite, min_pixel=0.8e-3)
+    limit = float(np.percentile(np.abs(finite), 99.5)) if len(finite) else 0.1
     bad = np.isnan(dev.cmm)
     s = stats_mm(dev.cmm)
     return TopView(image, extent, colours="RdBu_r", vmin=-limit, vmax=limit,

@@ -293,17 +293,16 @@ def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> Stati
         pool.shutdown(wait=False)  # the futures finish; nothing else is submitted
 
 
-def robot_movers(world: World, cell: Cell, joints: np.ndarray, caster: SceneRayCaster,
+def robot_movers(cell: Cell, joints: np.ndarray, caster: SceneRayCaster,
                  meshes: dict[str, trimesh.Trimesh]) -> list[Mover]:
-    """Each robot link with collision geometry (`link_meshes`) as a moving occluder, posed per
-    frame."""
+    """Each robot link with collision geometry (`link_meshes`, from the same URDF as the
+    chain) as a moving occluder, posed per frame by the robot's own kinematics."""
     from ..robot.links import link_poses, load_chain
 
-    names = [name for name in meshes if name in world.link_index]
-    poses = link_poses(load_chain(str(cell.robot.urdf_path)), joints, names)
+    poses = link_poses(load_chain(str(cell.robot.urdf_path)), joints, list(meshes))
     part_T_base = cell.part_T_base
     return [Mover(caster.with_scene(Scene.of([SceneBody.from_mesh(0, meshes[name], name)])),
-                  part_T_base @ poses[name]) for name in names]
+                  part_T_base @ poses[name]) for name in meshes]
 
 
 def _cover(scanned_part: Future, points: np.ndarray, painter: Ahead | None, out: Path
@@ -322,8 +321,9 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
                       ) -> LaserOutcome:
     """Emulate the scan of `plan` along `trajectory`, evaluate it and write the files.
 
-    world : the open PyBullet world of the cell, needed for robot occlusion (its link poses);
-        without it the robot does not occlude.
+    world : the open PyBullet world of the cell, which says the trajectory's joints are its
+        robot's: the robot's links then occlude (posed by its kinematics); without it they do
+        not.
     prepared : `prepare_static(surface, cell, options)`, started earlier; None: started here.
     """
     options = options or LaserOptions()
@@ -343,7 +343,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
                                              options.laser_during)
         reachable = ~np.isnan(joints).any(axis=1)
         times, frames, joints = times[reachable], frames[reachable], joints[reachable]
-        movers = (robot_movers(world, cell, joints, caster, prep.links.result())
+        movers = (robot_movers(cell, joints, caster, prep.links.result())
                   if options.robot_occlusion and world is not None and len(frames) else [])
         seed = plan.seed if options.seed is None else options.seed
         rng = np.random.default_rng(seed)

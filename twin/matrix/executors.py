@@ -16,6 +16,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
+from ..parallel import ONE_THREAD
 
 if TYPE_CHECKING:
     from .combos import Combo
@@ -26,11 +27,6 @@ if TYPE_CHECKING:
 # rest of twin.matrix with it, is imported where the combinations run.
 EXECUTORS = ("local", "dask")
 CRASHED = "worker process died (a crash in native code?); rerun to retry"
-# One BLAS/OpenMP thread per worker process, as Dask's workers have: the processes share the
-# cores already, and a thread count that differs between executors could change the last bit
-# of a floating-point sum.
-ONE_THREAD = {name: "1" for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                     "MKL_NUM_THREADS")}
 
 
 def crashed_row(combo: Combo) -> dict[str, Any]:

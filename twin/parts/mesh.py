@@ -323,7 +323,8 @@ def closest_on_mesh(mesh, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     faces = np.concatenate(candidates).astype(np.int64)
     owner = np.repeat(np.arange(len(points)), counts)
     feet = trimesh.triangles.closest_point(np.asarray(mesh.triangles)[faces], points[owner])
-    d2 = np.einsum("ij,ij->i", feet - points[owner], feet - points[owner])
+    gap = feet - points[owner]
+    d2 = np.einsum("ij,ij->i", gap, gap)
     # Each point's candidates by distance, ties in candidate order; its first is the nearest
     # (a point has at least one: the faces of its nearest vertex).
     best = np.lexsort((d2, owner))[np.cumsum(counts) - counts]
