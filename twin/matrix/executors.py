@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -38,10 +40,22 @@ def default_jobs() -> int:
     return os.cpu_count() or 1
 
 
-def _worker_init() -> None:
+# prctl option from linux/prctl.h: the signal a process gets when its parent ends.
+PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent: int) -> None:
     """Send a worker's stdout (native libraries print banners there) to stderr: the parent's
-    stdout carries only the table."""
+    stdout carries only the table. And end the worker with its parent (pid `parent`): a pool
+    worker whose parent was killed (SIGTERM from a job scheduler, say) would otherwise wait for
+    work for ever, holding its memory."""
     os.dup2(2, 1)
+    if sys.platform == "linux":
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:  # it ended before the signal was asked for
+        os._exit(1)
 
 
 def run_local(combos: Sequence[Combo], out: str, on_row: OnRow, jobs: int | None = None) -> None:
@@ -77,7 +91,7 @@ def _pool_rounds(queue: list[Combo], workers: int, out: str, on_row: OnRow, cont
     while queue:
         broken: list[Combo] = []
         with ProcessPoolExecutor(min(workers, len(queue)), mp_context=context,
-                                 initializer=_worker_init) as pool:
+                                 initializer=_worker_init, initargs=(os.getpid(),)) as pool:
             futures = {pool.submit(run_combo, combo, out): combo for combo in queue}
             for future in as_completed(futures):
                 try:
