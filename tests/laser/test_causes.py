@@ -24,14 +24,15 @@ def stroke(surface, x=(-0.2, 0.2), y=0.0, height=0.3, dt=0.004, speed=0.05):
     tcp = np.column_stack([xs, np.full(n + 2, y), np.full(n + 2, surface.bounds[1, 2] + height),
                            np.tile(quat, (n + 2, 1))])
     kind = np.array(["transit"] + ["scan"] * n + ["transit"])
-    return SimpleNamespace(t=np.arange(n + 2) * dt, tcp=tcp, q=np.zeros((n + 2, 6)), kind=kind)
+    return SimpleNamespace(t=np.arange(n + 2) * dt, tcp=tcp, q=np.zeros((n + 2, 6)),
+                           kind=kind, track=None)
 
 
 @pytest.fixture(scope="module")
 def setup():
     surface = load_part(None)
     spec = replace(resolve_scanner(default_host()), points_per_profile=300)
-    return surface, SimpleNamespace(scanner=spec, seed=1)
+    return surface, SimpleNamespace(scanner=spec, seed=1, sides=())
 
 
 def test_a_table_cutting_the_part_is_named_as_the_cause(setup, tmp_path):

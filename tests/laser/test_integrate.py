@@ -24,7 +24,7 @@ def setup():
     # 400 points a profile (0.7 mm apart) keep the 1 mm coverage radius filled at a quarter of
     # the catalogue's rays.
     spec = replace(resolve_scanner(default_host()), points_per_profile=400)
-    plan = SimpleNamespace(scanner=spec, seed=3)
+    plan = SimpleNamespace(scanner=spec, seed=3, sides=())
     return surface, plan, default_cell()
 
 
@@ -39,7 +39,8 @@ def _stroke(surface, height=0.3, x=(-0.1, 0.1), dt=0.004, speed=0.05):
     tcp = np.column_stack([xs, np.zeros(n + 2), np.full(n + 2, top + height),
                            np.tile(quat, (n + 2, 1))])
     kind = np.array(["transit"] + ["scan"] * n + ["transit"])
-    return SimpleNamespace(t=t, tcp=tcp, q=np.zeros((n + 2, 6)), kind=kind)
+    return SimpleNamespace(t=t, tcp=tcp, q=np.zeros((n + 2, 6)), kind=kind,
+                           track=None)
 
 
 def test_frames_follow_the_scan_samples(setup):

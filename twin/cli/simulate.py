@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError
 from ..evaluate.gates import check_gate_limits, failed, gates
@@ -24,6 +25,9 @@ from .options import (
     robot_of,
 )
 from .output import add_output_options, paths
+
+if TYPE_CHECKING:
+    from ..parallel import Ahead
 
 # Every file a run may write into DIR: an earlier run's go together (twin.fileio.StagedFolder).
 OUTPUTS = ("report.json", "trajectory.csv", "timings.json", "cloud.ply", "coverage.png",
@@ -80,14 +84,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..fileio import StagedFolder, atomic_write_json, atomic_write_text
+    from ..fileio import StagedFolder
     from ..laser.options import options_from_args
     from ..parallel import command_workers, spread_over
-    from ..pipeline.simulate import plan_surface, simulate
-    from ..place.auto import has_turntable, placed_from_option
+    from ..pipeline.simulate import plan_surface
+    from ..place.auto import has_turntable
     from ..planfile import read_plan
-    from ..progress import progress
-    from ..robot.motion import trajectory_csv
 
     margin_mm = margin_mm_of(args)
     dt = check_dt_ms(args.dt_ms)
@@ -103,12 +105,36 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     plan = read_plan(args.plan)
     check_trajectory_size(plan, dt, "use a larger --dt-ms or faster strokes")
-    surface = plan_surface(plan)
-    staged = StagedFolder(out, OUTPUTS)  # swapped in whole once written: one run per folder
+    setups = args.setups is not None or has_turntable(args.cell)
+    painter = None
+    if laser is not None and not setups:
+        from ..laser.integrate import map_painter
+
+        # Forked before the part is loaded: the child's imports (matplotlib) run on the other
+        # core while this process imports and builds the part and the robot twin.
+        with spread_over(workers):
+            painter = map_painter(laser)
+    with painter or contextlib.nullcontext():
+        surface = plan_surface(plan)
+        staged = StagedFolder(out, OUTPUTS)  # swapped in whole once written: one run per folder
+        if setups:
+            return _run_setups(args, plan, surface, staged, laser, margin_mm * 1e-3, dt, start,
+                               workers)
+        return _fly(args, plan, surface, staged, laser, margin_mm, dt, start, workers, painter)
+
+
+def _fly(args: argparse.Namespace, plan, surface, staged, laser, margin_mm: float, dt: float,
+         start: float, workers: int, painter: Ahead | None) -> int:
+    """`twin simulate` of one placement: the robot twin, the laser (its maps by `painter`, a
+    child forked earlier, or None), the files."""
+    from ..fileio import atomic_write_json, atomic_write_text
+    from ..parallel import spread_over
+    from ..pipeline.simulate import simulate
+    from ..place.auto import placed_from_option
+    from ..progress import progress
+    from ..robot.motion import trajectory_csv
+
     out = staged.path
-    if args.setups is not None or has_turntable(args.cell):
-        return _run_setups(args, plan, surface, staged, laser, margin_mm * 1e-3, dt, start,
-                           workers)
     placed = placed_from_option(robot_of(args), args.part_pose, plan, surface, spec=args.cell,
                                 out=out, margin=margin_mm * 1e-3,
                                 verbose=args.output.shows_text)
@@ -120,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
         if laser is not None:
             from ..laser.integrate import laser_hook
 
-            hook = laser_hook(plan, surface, cell, out, laser)
+            hook = laser_hook(plan, surface, cell, out, laser, painter)
         loaded = time.perf_counter()
         result = simulate(plan, surface, cell, margin=margin_mm * 1e-3, dt=dt,
                           gui=args.gui, emulate_scan=hook)

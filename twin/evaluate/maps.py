@@ -78,14 +78,13 @@ def map_figure(view: TopView) -> Any:
 
 
 def prepare_matplotlib() -> None:
-    """Import what `draw_map` needs (half a second) and draw once (fonts, the renderer), so that
-    a child getting ready ahead of its work draws its first map as fast as the next."""
-    image = np.linspace(0.0, 1.0, 12).reshape(3, 4)
-    view = TopView(image, [0.0, 4.0, 0.0, 3.0], ("#d62728", "#2ca02c"), 0.0, 1.0, "x (mm)",
-                   "0123456789 mm %", boxes=((1.0, 1.0, 2.0, 2.0),),
-                   lines=(np.array([[0.0, 0.0], [4.0, 3.0]]),), crosses=np.ones((1, 2)),
-                   crosses_label="x")
-    png_bytes(map_figure(view))
+    """Import what `draw_map` needs (half a second): a child getting ready ahead of its work
+    then only draws. Nothing is drawn here: a first map drawn after these imports costs no more
+    than the next (measured: 0.22 s either way), so a warm-up draw would only add its own."""
+    import matplotlib.backends.backend_agg  # savefig's canvas
+    import matplotlib.colors
+    import matplotlib.figure
+    import matplotlib.patches  # noqa: F401
 
 
 def column_bounds(*arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

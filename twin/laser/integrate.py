@@ -231,9 +231,8 @@ def laser_frames(trajectory: Trajectory, rate_hz: float, during: str = "scan"
     times = profile_times(t, rate_hz, active)
     frames = frames_at(t, trajectory.tcp, times)
     q = np.asarray(trajectory.q, dtype=float)
-    track = getattr(trajectory, "track", None)  # a trajectory-like stand-in may have none
-    if track is not None:
-        q = np.column_stack([q, track])
+    if trajectory.track is not None:
+        q = np.column_stack([q, trajectory.track])
     joints = np.column_stack([np.interp(times, t, q[:, j]) for j in range(q.shape[1])])
     bad = np.interp(times, t, np.isnan(q).any(axis=1).astype(float)) > 0
     joints[bad] = np.nan
@@ -294,11 +293,22 @@ def coverage_faces(surface: Surface) -> tuple[trimesh.Trimesh, float]:
             else (surface.to_mesh(), DEFAULT_MIN_NORMAL_Z))
 
 
-def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> StaticPrep:
+def map_painter(options: LaserOptions) -> Ahead | None:
+    """The maps' painter: a child forked now (`fork_ahead`) that imports matplotlib at once;
+    None where no maps are drawn. Fork it before threads start (and, to overlap its imports with
+    this process's own, as early as the command allows)."""
+    return fork_ahead(prepare_matplotlib) if options.maps else None
+
+
+def prepare_static(surface: Surface, cell: Cell, options: LaserOptions,
+                   painter: Ahead | None = None) -> StaticPrep:
     """Start the trajectory-independent preparation (see `StaticPrep`): begun before
     `simulate`, it runs beside the robot twin's work. The threads gain little (measured: no
     clear difference against running them here first); the painter, a process of its own,
-    takes its imports off this one."""
+    takes its imports off this one.
+
+    painter : a `map_painter` forked earlier; None: forked here (where the options ask for
+        maps)."""
     from ..registry import default_host
 
     caster = default_host().create("raycasters", options.raycaster)
@@ -307,7 +317,8 @@ def prepare_static(surface: Surface, cell: Cell, options: LaserOptions) -> Stati
                          "(twin.laser.raycast.SceneRayCaster)", stage="laser")
     mesh, min_normal_z = coverage_faces(surface)
     mesh.face_normals, mesh.triangles  # noqa: B018 - trimesh's caches filled before threads read
-    painter = fork_ahead(prepare_matplotlib) if options.maps else None  # before the threads
+    if painter is None:
+        painter = map_painter(options)  # before the threads
     pool = ThreadPoolExecutor(3)
     try:
         return StaticPrep(caster, pool.submit(scanned_surface, mesh, options.coverage_radius,
@@ -387,8 +398,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
         dev = deviation(cloud.points, surface, scene_caster, rng, lines=options.cmm,
                         fit=options.deviation_fit, body=PART_BODY,
                         cad_z=known_cad_z(surface, cloud.points, cloud.normals, result.face_z),
-                        # a stand-in plan without sides is of an open part
-                        normals=cloud.normals if getattr(plan, "sides", ()) else None)
+                        normals=cloud.normals if plan.sides else None)
         painting = (pool.submit(lambda: painter.submit(draw_map, deviation_map(dev, cloud.points),
                                                        out / MAP_FILES["deviation_map"]))
                     if painter is not None and len(cloud) else None)
@@ -486,16 +496,17 @@ def check_ray_budget(plan: Plan, options: LaserOptions) -> None:
 
 
 def laser_hook(plan: Plan, surface: Surface, cell: Cell, out_dir: str | Path,
-               options: LaserOptions | None = None
+               options: LaserOptions | None = None, painter: Ahead | None = None
                ) -> Callable[[World, Trajectory], LaserOutcome]:
     """The `emulate_scan` hook of `twin.pipeline.simulate.simulate`: runs `scan_and_evaluate`
     while the world is open, so the robot's links occlude; in a GUI world it then replays the
     scan with the laser line moving with the scanner (`show_scan`). The trajectory-independent
-    preparation (`prepare_static`) starts here, so it runs while the robot twin works."""
+    preparation (`prepare_static`, with `painter` where one was forked earlier) starts here, so
+    it runs while the robot twin works."""
 
     options = options or LaserOptions()
     check_ray_budget(plan, options)
-    prepared = prepare_static(surface, cell, options)
+    prepared = prepare_static(surface, cell, options, painter)
 
     def hook(world: World, trajectory: Trajectory) -> LaserOutcome:
         outcome = scan_and_evaluate(plan, surface, cell, trajectory, out_dir, options, world,
