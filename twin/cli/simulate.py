@@ -156,7 +156,10 @@ def _fly(args: argparse.Namespace, plan, surface, staged, laser, margin_mm: floa
     # The attitude flown: strokes the placement turned about the fan bisector (plan.json has
     # them unturned); trajectory.csv and the cloud are of the turned ones.
     report["turned_strokes"] = list(placed.turned)
-    report.update(_sides(plan, surface, out, laser if scan else None))
+    if scan is None:  # the laser's report has a closed part's sides, with their coverage
+        from ..evaluate.sides import sides_report
+
+        report.update(sides_report(plan))
     gate_failures = _gate(args, report, result.ok)
     atomic_write_text(out / "trajectory.csv", trajectory_csv(result.trajectory))
     atomic_write_json(out / "report.json", report)
@@ -292,19 +295,6 @@ def setup_flights(args: argparse.Namespace, plan, surface, margin: float, out: P
         check_scanner(args.cell, plan)
     asked = parse_setups(getattr(args, "setups", None) or AUTO, file=True)
     return flights_of(plan, surface, robot_of(args), args.cell, margin, asked, out, say)
-
-
-def _sides(plan, surface, out: Path, laser) -> dict[str, Any]:
-    """report.json's sides of a closed part (twin.evaluate.sides), each side's coverage by the
-    cloud the laser wrote; {} for an open part."""
-    from ..evaluate.sides import sides_of_cloud, sides_report
-
-    if not plan.sides or laser is None:
-        return sides_report(plan)
-    from ..laser.cloud import read_ply
-
-    cloud = read_ply(out / "cloud.ply")[0]
-    return sides_of_cloud(plan, surface, cloud.points, laser.coverage_radius)
 
 
 def _gate(args: argparse.Namespace, report: dict[str, Any], ok: bool) -> list[str]:

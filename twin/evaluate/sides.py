@@ -73,17 +73,6 @@ def sides_lines(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-def sides_of_cloud(plan: Plan, surface: SidedSurface, points: np.ndarray, radius: float
-                   ) -> dict[str, Any]:
-    """`sides_report` with each side's coverage by the cloud `points` (n, 3), m, at `radius`."""
-    from ..laser.integrate import coverage_faces
-    from .coverage import covered_by, scanned_surface
-
-    mesh, min_normal_z = coverage_faces(surface)
-    scanned = scanned_surface(mesh, radius, min_normal_z)
-    return sides_of_coverage(plan, surface, scanned, covered_by(scanned, points))
-
-
 def sides_of_coverage(plan: Plan, surface: SidedSurface, scanned: ScannedSurface,
                       covered: np.ndarray) -> dict[str, Any]:
     """`sides_report` with each side's coverage: `covered` (f,) bool per split face of

@@ -42,6 +42,7 @@ from ..evaluate.coverage import (
 )
 from ..evaluate.deviation import FITS, CmmLines, deviation, deviation_map
 from ..evaluate.maps import draw_map, prepare_matplotlib
+from ..evaluate.sides import sides_of_coverage
 from ..parallel import Ahead, fork_ahead
 from .causes import region_causes
 from .cloud import write_ply
@@ -419,6 +420,8 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
             tracking = {**tracker.to_dict(), **tracking_report(seen, times, frames)}
         cov = covering.result()
         covered = cov.to_report()
+        if plan.sides:  # a closed part's sides, each with its coverage by this cloud
+            covered.update(sides_of_coverage(plan, surface, scanned_part.result(), cov.covered))
         causes = region_causes(covered["uncovered_regions"], frames, optics, scene_caster,
                                surface.normals_at, PART_BODY, TABLE_BODY)
         for region, cause in zip(covered["uncovered_regions"], causes, strict=True):
