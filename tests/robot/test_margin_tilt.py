@@ -21,6 +21,7 @@ from twin.robot.motion import (
     laser_poses_in_part,
     motion_report,
     plan_motion,
+    stroke_tilt,
 )
 
 # The default plan's seat as `twin place` found it (q1 23.4 deg from a quadrant boundary).
@@ -83,3 +84,30 @@ def test_in_the_hand_found_cell_no_tilt_keeps_q1(default_plan_dir):
     assert traj.tilt_fixes == {}
     changes = motion_report(plan, traj, cell.robot)["configuration_changes"]
     assert changes and all("q1" in c["joints"] and "twin place" in c["why"] for c in changes)
+
+
+@pytest.mark.parametrize("pose", [None, PLACED])
+def test_the_tilts_left_unsolved_change_no_choice(default_plan_dir, monkeypatch, pose):
+    """Where the plain stroke reaches every pose and joint 1 changes quadrant in either
+    shoulder for a tilt, that tilt is not solved (motion._q1_turns): the choice is the full
+    search's, and in the hand-found cell the shortcut is taken on every stroke."""
+    import twin.robot.motion as motion
+
+    plan = read_plan(default_plan_dir / "plan.json")
+    cell = default_cell(part_pose=pose)
+    strokes = [k for k, seg in enumerate(plan.path) if seg.kind == "scan"]
+    settings = MotionSettings()
+    taken = []
+    turns = motion._q1_turns
+
+    def counted(robot, poses):
+        taken.append(turns(robot, poses))
+        return taken[-1]
+
+    monkeypatch.setattr(motion, "_q1_turns", counted)
+    quick = [stroke_tilt(plan, k, cell.robot, cell.base_T_part, settings) for k in strokes]
+    monkeypatch.setattr(motion, "_q1_turns", lambda robot, poses: False)
+    full = [stroke_tilt(plan, k, cell.robot, cell.base_T_part, settings) for k in strokes]
+    assert quick == full
+    if pose is None:
+        assert taken and all(taken)

@@ -112,6 +112,24 @@ def test_branch_index_is_abb_cfx(name, u):
 
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_one_branch_is_that_branch_of_all_and_q1_is_the_shoulders(name):
+    robot = ROBOTS[name]
+    poses = opw.forward(robot, random_q(robot, 300, seed=4))
+    poses[:20, :3, 3] *= 3.0  # out of reach
+    every = opw.inverse(robot, poses, within_limits=False)
+    for branch in range(opw.N_BRANCHES):
+        one = opw.inverse(robot, poses, within_limits=False, branch=branch)
+        assert np.isnan(np.delete(one, branch, axis=1)).all()
+        np.testing.assert_array_equal(one[:, branch], every[:, branch])
+    q1 = opw.shoulder_q1(robot, poses)  # joint 1 of branches 0-3 (front) and 4-7 (back)
+    for shoulder in (0, 1):
+        branches = every[:, 4 * shoulder:4 * shoulder + 4, 0]
+        exists = np.isfinite(branches)
+        np.testing.assert_array_equal(np.broadcast_to(q1[:, shoulder:shoulder + 1],
+                                                      branches.shape)[exists], branches[exists])
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
 def test_out_of_reach_returns_no_solution(name):
     robot = ROBOTS[name]
     poses = opw.forward(robot, random_q(robot, 20, seed=3))

@@ -20,6 +20,7 @@ branch exists, otherwise joint limit, otherwise singularity.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -35,33 +36,72 @@ SINGULARITY = "singularity"
 
 
 def _fill_gaps(seq: np.ndarray, exists: np.ndarray) -> np.ndarray:
-    """seq : (n, 6) with NaN rows -> NaN rows replaced by the nearest earlier (else later) row."""
-    idx = np.where(exists, np.arange(len(seq)), -1)
-    idx = np.maximum.accumulate(idx)
-    first = int(np.argmax(exists))
-    idx[idx < 0] = first
-    return seq[idx]
+    """seq : (n, b, 6) with NaN rows -> NaN rows replaced by the nearest earlier (else later)
+    row of the same branch (exists : (n, b))."""
+    idx = np.where(exists, np.arange(len(seq))[:, None], -1)
+    idx = np.maximum.accumulate(idx, axis=0)
+    first = np.argmax(exists, axis=0)
+    idx = np.where(idx < 0, first[None, :], idx)
+    return seq[idx, np.arange(seq.shape[1])[None, :]]
 
 
-def _shift_into_limits(robot: RobotModel, seq: np.ndarray, exists: np.ndarray,
-                       q_start: np.ndarray | None) -> np.ndarray:
-    """Unwrap seq (n, 6) along the sequence and shift each joint by 2 pi k (k in -2..2) so the
-    most samples fall within the limits; ties go to the shift closest to q_start (else to 0)."""
-    unwrapped = np.unwrap(_fill_gaps(seq, exists), axis=0)
-    ks = np.arange(-2, 3)
-    cand = unwrapped[None, :, :] + TWO_PI * ks[:, None, None]  # (5, n, 6)
-    inside = ((cand >= robot.lower - LIMIT_TOL) & (cand <= robot.upper + LIMIT_TOL)
-              & exists[None, :, None])
-    count = inside.sum(axis=1)  # (5, 6)
-    anchor = cand[:, int(np.argmax(exists)), :]  # first existing sample
+def _unwrap(seq: np.ndarray) -> np.ndarray:
+    """np.unwrap(seq, axis=0), the same arithmetic, computed only at the steps of pi or more
+    (they are few; elsewhere np.unwrap's correction is 0)."""
+    d = np.diff(seq, axis=0)
+    jumps = np.abs(d) >= np.pi
+    if not jumps.any():
+        return seq
+    dd = d[jumps]
+    ddmod = np.mod(dd + np.pi, TWO_PI) - np.pi
+    ddmod[(ddmod == -np.pi) & (dd > 0)] = np.pi
+    correct = np.zeros_like(d)
+    correct[jumps] = ddmod - dd
+    out = seq.copy()
+    out[1:] = seq[1:] + np.cumsum(correct, axis=0)
+    return out
+
+
+# The shifts by 2 pi k that _shifts weighs.
+SHIFTS = (-2, -1, 0, 1, 2)
+
+
+def _shifts(robot: RobotModel, unwrapped: np.ndarray, low: np.ndarray, high: np.ndarray,
+            exists: np.ndarray, q_start: np.ndarray | None) -> np.ndarray:
+    """The shift 2 pi k (k in SHIFTS) of each joint of each branch, (b, 6), that puts the most
+    of its samples within the limits; ties go to the shift closest to q_start (else to 0),
+    then to the first k. unwrapped : (n, b, 6), its least and largest values per column low,
+    high : (b, 6), exists : (n, b).
+
+    A column whose whole range lies within (or beyond) the limits counts all (or none) of its
+    samples; only those straddling a limit are counted sample by sample. (Rounding is
+    monotonic: min(u + c) is min(u) + c.)"""
+    lo, hi = robot.lower - LIMIT_TOL, robot.upper + LIMIT_TOL
+    anchor = unwrapped[np.argmax(exists, axis=0), np.arange(unwrapped.shape[1])]  # (b, 6)
     target = np.zeros(6) if q_start is None else q_start
-    closeness = np.abs(anchor - target)
-    score = count - closeness / (10.0 * TWO_PI)  # closeness only breaks ties of the count
-    best = np.argmax(score, axis=0)
-    chosen = cand[best, :, np.arange(6)].T
-    clipped = np.clip(chosen, robot.lower, robot.upper)
-    chosen = np.where(np.abs(chosen - clipped) <= LIMIT_TOL, clipped, chosen)
-    return np.where(exists[:, None], chosen, np.nan)
+    present = exists.sum(axis=0)[:, None]  # (b, 1)
+    best_score = np.full(anchor.shape, -np.inf)
+    best_shift = np.zeros(anchor.shape)
+    for k in SHIFTS:
+        c = TWO_PI * k
+        whole = (low + c >= lo) & (high + c <= hi)
+        count = np.where(whole, present, 0)
+        for b, j in zip(*np.nonzero((high + c >= lo) & (low + c <= hi) & ~whole), strict=True):
+            col = unwrapped[:, b, j] + c
+            count[b, j] = np.count_nonzero((col >= lo[j]) & (col <= hi[j]) & exists[:, b])
+        # Closeness only breaks ties of the count.
+        score = count - np.abs((anchor + c) - target) / (10.0 * TWO_PI)
+        better = score > best_score
+        best_score = np.where(better, score, best_score)
+        best_shift = np.where(better, c, best_shift)
+    return best_shift
+
+
+def _onto_limits(robot: RobotModel, q: np.ndarray, joints: slice | int = slice(None)
+                 ) -> np.ndarray:
+    """q (..., joints) shifted: values within LIMIT_TOL outside a limit are put on it."""
+    clipped = np.clip(q, robot.lower[joints], robot.upper[joints])
+    return np.where(np.abs(q - clipped) <= LIMIT_TOL, clipped, q)
 
 
 QUADRANT = 0.5 * math.pi
@@ -115,6 +155,13 @@ def choose_branch(robot: RobotModel, solutions: np.ndarray, q_start: np.ndarray 
         previous stroke), or None.
     wrist_margin : rad, smallest |q5| accepted (the wrist singularity is at q5 = 0).
     """
+    q, reasons = held_branch(robot, solutions, q_start, wrist_margin)
+    return q, tuple(reasons.tolist())
+
+
+def held_branch(robot: RobotModel, solutions: np.ndarray, q_start: np.ndarray | None = None,
+                wrist_margin: float = DEFAULT_WRIST_MARGIN) -> tuple[np.ndarray, np.ndarray]:
+    """choose_branch with the reasons as an (n,) object array of str."""
     sol = np.asarray(solutions, dtype=float)
     if sol.ndim != 3 or sol.shape[1:] != (N_BRANCHES, 6):
         raise InputError(f"solutions must have shape (n, 8, 6), got {sol.shape}", stage="robot")
@@ -122,35 +169,70 @@ def choose_branch(robot: RobotModel, solutions: np.ndarray, q_start: np.ndarray 
         raise InputError("wrist_margin must be >= 0 rad", stage="robot")
     start = None if q_start is None else np.array(frozen_array(q_start, (6,), "q_start"))
     n = len(sol)
+    if n == 0:
+        return np.full((0, 6), np.nan), np.full(0, "", dtype=object)
     exists = np.all(np.isfinite(sol), axis=2)  # (n, 8)
-    seqs = np.full_like(sol, np.nan)
+    # Only the branches that exist somewhere are unwrapped and weighed: the others are never
+    # valid (a held branch's solve has one).
+    live = np.flatnonzero(exists.any(axis=0))
+    here = exists[:, live]
+    unwrapped = _unwrap(sol[:, live] if here.all() else _fill_gaps(sol[:, live], here))
+    low, high = unwrapped.min(axis=0), unwrapped.max(axis=0)  # (live, 6)
+    shift = _shifts(robot, unwrapped, low, high, here, start)
+    # Columns within the limits as they are need no sample by sample look; the others are
+    # shifted, put onto the limits within LIMIT_TOL, and tested.
+    inside = (low + shift >= robot.lower) & (high + shift <= robot.upper)
+    q5 = unwrapped[:, :, 4] + shift[:, 4]
+    within_live = np.ones(here.shape, dtype=bool)
+    for b, j in zip(*np.nonzero(~inside), strict=True):
+        col = _onto_limits(robot, unwrapped[:, b, j] + shift[b, j], j)
+        within_live[:, b] &= (col >= robot.lower[j]) & (col <= robot.upper[j])
+        if j == 4:
+            q5[:, b] = col
     within = np.zeros((n, N_BRANCHES), dtype=bool)
-    for b in range(N_BRANCHES):
-        if exists[:, b].any():
-            seqs[:, b] = _shift_into_limits(robot, sol[:, b], exists[:, b], start)
-        within[:, b] = np.all((seqs[:, b] >= robot.lower) & (seqs[:, b] <= robot.upper), axis=1)
-    awake = np.abs(seqs[:, :, 4]) >= wrist_margin
-    valid = exists & within & awake
-    costs = [(-int(valid[:, b].sum()),
-              -math.floor(math.degrees(sequence_margin(seqs[valid[:, b], b]).min())),
-              _motion_cost(robot, seqs[:, b], valid[:, b], start), b)
-             for b in range(N_BRANCHES)]
-    n_valid, _, _, best = min(costs)
-    if n_valid == 0 and n:
-        best = -1
-    reasons = []
-    for i in range(n):
-        if best >= 0 and valid[i, best]:
-            reasons.append("")
-            continue
-        b = best if best >= 0 and valid[i].any() else None
-        has = exists[i, b] if b is not None else exists[i].any()
-        inl = (exists[i, b] & within[i, b]) if b is not None else (exists[i] & within[i]).any()
-        reasons.append(OUT_OF_REACH if not has else JOINT_LIMIT if not inl else SINGULARITY)
+    valid = np.zeros((n, N_BRANCHES), dtype=bool)
+    within[:, live] = within_live
+    valid[:, live] = here & within_live & (np.abs(q5) >= wrist_margin)
+
+    def seq(b: int) -> np.ndarray:
+        """Branch b's joints along the sequence, (n, 6), NaN rows where it does not exist."""
+        i = int(np.flatnonzero(live == b)[0])
+        return np.where(here[:, i, None], _onto_limits(robot, unwrapped[:, i] + shift[i]),
+                        np.nan)
+
+    best, q_best = _best_branch(robot, seq, valid, start)
+    reasons = np.full(n, "", dtype=object)
+    ok = valid[:, best] if best >= 0 else np.zeros(n, dtype=bool)
+    # A pose that fails takes the held branch's reason where some branch is feasible there,
+    # else its own (any branch's).
+    held = ~ok & valid.any(axis=1) if best >= 0 else np.zeros(n, dtype=bool)
+    has = np.where(held, exists[:, best], exists.any(axis=1))
+    inl = np.where(held, exists[:, best] & within[:, best], (exists & within).any(axis=1))
+    reasons[~ok & ~has] = OUT_OF_REACH
+    reasons[~ok & has & ~inl] = JOINT_LIMIT
+    reasons[~ok & has & inl] = SINGULARITY
     q = np.full((n, 6), np.nan)
     if best >= 0:
-        q[valid[:, best]] = seqs[valid[:, best], best]
-    return q, tuple(reasons)
+        q[ok] = q_best[ok]
+    return q, reasons
+
+
+def _best_branch(robot: RobotModel, seq: Callable[[int], np.ndarray], valid: np.ndarray,
+                 start: np.ndarray | None) -> tuple[int, np.ndarray | None]:
+    """The branch feasible at the most poses; ties to the widest configuration margin in whole
+    degrees, then to the least joint motion, then to the lowest index; -1 when none is
+    feasible anywhere. -> the branch and its joints (seq(branch), None for -1)."""
+    counts = valid.sum(axis=0)
+    if counts.max() == 0:
+        return -1, None
+    costs, joints = [], {}
+    for b in np.flatnonzero(counts == counts.max()):  # the later keys matter only among these
+        b = int(b)
+        joints[b] = seq(b)
+        costs.append((-math.floor(math.degrees(sequence_margin(joints[b][valid[:, b]]).min())),
+                      _motion_cost(robot, joints[b], valid[:, b], start), b))
+    best = min(costs)[2]
+    return best, joints[best]
 
 
 def solve_sequence(robot: RobotModel, tool0_poses: np.ndarray,

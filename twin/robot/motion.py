@@ -80,7 +80,7 @@ from ..errors import InputError, SimulationError
 from ..geometry.quaternion import matrix_to_quaternion, quaternion_to_matrix
 from ..model import Plan, Segment
 from . import opw
-from .branch import DEFAULT_WRIST_MARGIN, choose_branch, sequence_margin
+from .branch import DEFAULT_WRIST_MARGIN, held_branch, sequence_margin
 from .robots import RobotModel
 
 if TYPE_CHECKING:
@@ -398,8 +398,13 @@ def stroke_tilt(plan: Plan, index: int, robot: RobotModel, base_T_part: np.ndarr
         angle = math.radians(degrees)
         pos, quat = blended_pose(grid, knots, *tilted(positions, quats, angle, plan.scanner.best),
                                  ZONES[settings.scan_zone])
-        q, reasons = solve_laser_poses(robot, base_T_part @ pose_matrices(pos, quat), None,
-                                       settings.wrist_margin, branch)
+        poses = base_T_part @ pose_matrices(pos, quat)
+        if angle and candidates[0][0][0] == len(grid) and _q1_turns(robot, poses):
+            # The plain stroke reaches every pose, so a tilt must too, in one branch; and in
+            # either shoulder joint 1 (a function of the wrist centre) changes quadrant: this
+            # tilt cannot keep the quadrants, and is not solved.
+            continue
+        q, reasons = solve_laser_poses(robot, poses, None, settings.wrist_margin, branch)
         margin = sequence_margin(q)
         steady = bool(np.all(margin[:3] > 0))
         if steady and not angle:  # the plan's attitude keeps its quadrants: no tilt
@@ -415,6 +420,19 @@ def stroke_tilt(plan: Plan, index: int, robot: RobotModel, base_T_part: np.ndarr
         if _tilt_keeps_the_view(plan, seg, angle):
             return angle
     return 0.0
+
+
+def _q1_turns(robot: RobotModel, base_T_laser: np.ndarray) -> bool:
+    """Joint 1 changes quadrant along the laser poses (n, 4, 4) in both shoulders (or has no
+    value somewhere), clear of rounding: over the sequence unwrapped as the branch choice
+    unwraps it, a quadrant boundary lies more than a nanoradian inside its range."""
+    q1 = np.unwrap(opw.shoulder_q1(robot, opw.laser_to_tool0(robot, base_T_laser)), axis=0)
+    if not np.isfinite(q1).all():
+        return True
+    quarter = 0.5 * math.pi
+    low = np.floor((q1.min(axis=0) + 1e-9) / quarter)
+    high = np.floor((q1.max(axis=0) - 1e-9) / quarter)
+    return bool(np.all(high > low))
 
 
 def strokes_time(plan: Plan) -> float:
@@ -461,23 +479,40 @@ def blended_pose(s: np.ndarray, knots: np.ndarray, positions: np.ndarray,
     s = np.asarray(s, dtype=float)
     if len(knots) == 1:
         return np.repeat(positions, len(s), axis=0), np.repeat(quaternions_wxyz, len(s), axis=0)
-    legs = np.diff(knots)
-    length = np.where(legs > 0, legs, 1.0)[:, None]
-    # Per leg: direction (m - 1, 3) and attitude rate (m - 1, 3) rad/m in the vertex frames.
-    along = np.diff(positions, axis=0) / length
+    length = _leg_lengths(knots)
     conj = quaternions_wxyz[:-1] * np.array([1.0, -1.0, -1.0, -1.0])
-    # Continuous signs put each turn's w >= 0: the shorter way round, as a slerp.
+    # Per leg: attitude rate (m - 1, 3) rad/m in the vertex frames. Continuous signs put each
+    # turn's w >= 0: the shorter way round, as a slerp.
     rate = _qlog(_qmul(conj, quaternions_wxyz[1:])) / length
+    k, turned = _mix(s, knots, rate, zone[1])
+    return (blended_position(s, knots, positions, zone[0]),
+            _qmul(quaternions_wxyz[k], _qexp(turned)))
 
-    def mix(per_leg: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        k, sigma, w = _blend(s, knots, radius)
-        before, after = per_leg[np.maximum(k - 1, 0)], per_leg[np.minimum(k, len(legs) - 1)]
-        return k, sigma[:, None] * ((1.0 - w)[:, None] * before + w[:, None] * after)
 
-    k, offset = mix(along, zone[0])
-    pos = positions[k] + offset
-    k, turned = mix(rate, zone[1])
-    return pos, _qmul(quaternions_wxyz[k], _qexp(turned))
+def _leg_lengths(knots: np.ndarray) -> np.ndarray:
+    """(m - 1, 1) the legs' lengths, 1 for a leg of none (its direction and turn are 0)."""
+    legs = np.diff(knots)
+    return np.where(legs > 0, legs, 1.0)[:, None]
+
+
+def _mix(s: np.ndarray, knots: np.ndarray, per_leg: np.ndarray, radius: float
+         ) -> tuple[np.ndarray, np.ndarray]:
+    """A rate per leg (m - 1, 3) integrated along s (n,) from the reference vertex, blended
+    within `radius` of each corner -> reference vertex (n,), offset from it (n, 3)."""
+    k, sigma, w = _blend(s, knots, radius)
+    before, after = per_leg[np.maximum(k - 1, 0)], per_leg[np.minimum(k, len(per_leg) - 1)]
+    return k, sigma[:, None] * ((1.0 - w)[:, None] * before + w[:, None] * after)
+
+
+def blended_position(s: np.ndarray, knots: np.ndarray, positions: np.ndarray,
+                     radius: float) -> np.ndarray:
+    """The position part of blended_pose, pzone_tcp = radius: -> (n, 3)."""
+    s = np.asarray(s, dtype=float)
+    if len(knots) == 1:
+        return np.repeat(positions, len(s), axis=0)
+    along = np.diff(positions, axis=0) / _leg_lengths(knots)  # (m - 1, 3) directions
+    k, offset = _mix(s, knots, along, radius)
+    return positions[k] + offset
 
 
 def polyline_pose(s: np.ndarray, knots: np.ndarray, positions: np.ndarray,
@@ -620,12 +655,9 @@ def solve_laser_poses(robot: RobotModel, base_T_laser: np.ndarray, q_start: np.n
     base_T_laser : (n, 4, 4), q_start : (6,) or None -> q (n, 6) with NaN rows, reasons (n,) str.
     branch : hold this IK branch (ABB cfx, see twin.robot.opw) instead of the best one.
     """
-    solutions = opw.inverse(robot, opw.laser_to_tool0(robot, base_T_laser), within_limits=False)
-    if branch is not None:
-        solutions = np.where((np.arange(opw.N_BRANCHES) == branch)[None, :, None], solutions,
-                             np.nan)
-    q, reasons = choose_branch(robot, solutions, q_start, wrist_margin)
-    return np.array(q, dtype=float), np.array(reasons, dtype=object).reshape(-1)
+    solutions = opw.inverse(robot, opw.laser_to_tool0(robot, base_T_laser), within_limits=False,
+                            branch=branch)
+    return held_branch(robot, solutions, q_start, wrist_margin)
 
 
 def feasible_branches(robot: RobotModel, base_T_laser: np.ndarray,
@@ -790,19 +822,41 @@ def _stroke(plan: Plan, index: int, robot: RobotModel, base_T_part: np.ndarray,
 
 def _stretch(grid: np.ndarray, knots: np.ndarray, positions: np.ndarray,
              radius: float) -> np.ndarray:
-    """Laser frame speed over path speed, the most on each side of every grid point (n,).
+    """Laser frame speed over path speed, the most on each side of every grid point (n,), 1
+    where that is no more than 1 (which is all the speed caps ask of it).
 
     A blend's laser frame runs faster than s (the weight's slope adds to the mix of the legs'
     directions: 32 % at a sharp corner between short legs), and the program's speed is the
     laser frame's. Measured on chords of an 8 times finer grid, whose largest misses the peak
-    by far less than the grid would.
+    by far less than the grid would; only the cells that reach into a blend, since along a leg
+    the laser frame runs at the path speed, and across an unblended corner slower.
     """
-    fine = np.linspace(grid[0], grid[-1], 8 * (len(grid) - 1) + 1)
-    zone = (radius, 0.0)
-    pos = blended_pose(fine, knots, positions, np.tile([1.0, 0, 0, 0], (len(knots), 1)), zone)[0]
-    chord = np.linalg.norm(np.diff(pos, axis=0), axis=1) / max(fine[1] - fine[0], 1e-300)
-    per_cell = chord.reshape(len(grid) - 1, 8).max(axis=1)
-    return np.maximum(np.r_[per_cell, 0.0], np.r_[0.0, per_cell])
+    out = np.ones(len(grid))
+    m, cells = len(knots), len(grid) - 1
+    if m < 3 or cells < 1 or radius <= 0:
+        return out
+    legs = np.diff(knots)
+    r = np.minimum(radius, 0.5 * np.minimum(legs[:-1], legs[1:]))  # the interior corners'
+    corners = r > 0
+    if not corners.any():
+        return out
+    step = (grid[-1] - grid[0]) / cells
+    lo = np.floor((knots[1:-1][corners] - r[corners] - grid[0]) / step).astype(int) - 1
+    hi = np.ceil((knots[1:-1][corners] + r[corners] - grid[0]) / step).astype(int) + 1
+    hit = np.zeros(cells + 1, dtype=int)
+    np.add.at(hit, np.clip(lo, 0, cells), 1)
+    np.add.at(hit, np.clip(hi, 0, cells), -1)
+    touched = np.flatnonzero(np.cumsum(hit)[:cells] > 0)  # the cells near a blended corner
+    if len(touched) == 0:
+        return out
+    fine = np.linspace(grid[0], grid[-1], 8 * cells + 1)
+    ends = (8 * touched[:, None] + np.arange(9)[None, :]).ravel()
+    pos = blended_position(fine[ends], knots, positions, radius).reshape(len(touched), 9, 3)
+    chord = (np.linalg.norm(np.diff(pos, axis=1), axis=2)
+             / max(fine[1] - fine[0], 1e-300))  # (touched, 8)
+    per_cell = np.ones(cells)
+    per_cell[touched] = chord.max(axis=1)
+    return np.maximum(out, np.maximum(np.r_[per_cell, 0.0], np.r_[0.0, per_cell]))
 
 
 def _moves(index: int, q_from: np.ndarray, targets: list[np.ndarray], robot: RobotModel,

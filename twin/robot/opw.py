@@ -63,9 +63,11 @@ def to_solver(robot: RobotModel, q: np.ndarray) -> np.ndarray:
 def from_solver(robot: RobotModel, q: np.ndarray) -> np.ndarray:
     """q : (..., 6) the solver's joint angles in (-pi, pi] -> (..., 6) the robot's, rad, in
     (-pi, pi]."""
-    q = robot.joint_signs * (q - robot.solver_shift)
     # Joints the map leaves alone keep their bits: wrapping again would round them.
     moved = (robot.joint_signs != 1.0) | (robot.solver_shift != 0.0)
+    if not moved.any():  # ABB's arms: the identity
+        return q
+    q = robot.joint_signs * (q - robot.solver_shift)
     return np.where(moved, _wrap(q), q)
 
 
@@ -103,22 +105,44 @@ def tool0_to_laser(robot: RobotModel, poses: np.ndarray) -> np.ndarray:
     return np.asarray(poses, dtype=float) @ robot.flange_T_laser
 
 
-def _shoulder_elbow(robot: RobotModel, centre: np.ndarray) -> np.ndarray:
-    """centre : (n, 3) wrist centres -> (n, 4, 3) (q1, q2, q3), index 2 * shoulder + elbow.
+def _radial(robot: RobotModel, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """centre : (n, 3) wrist centres -> the radial coordinate of each in the arm plane in front
+    of axis 1 (n,) (NaN nearer axis 1 than the lateral offset b) and its azimuth (n,)."""
+    b = robot.opw.b
+    rho2 = centre[:, 0] ** 2 + centre[:, 1] ** 2
+    r_front = np.sqrt(np.maximum(rho2 - b ** 2, 0.0))
+    return (np.where(rho2 >= b ** 2, r_front, np.nan),
+            np.arctan2(centre[:, 1], centre[:, 0]))
 
-    NaN where the wrist centre is out of the arm's reach.
+
+def shoulder_q1(robot: RobotModel, poses: np.ndarray) -> np.ndarray:
+    """poses : (n, 4, 4) tool0 poses -> (n, 2) the robot's joint 1 (rad, (-pi, pi]) of every
+    branch with the wrist centre in front of axis 1 (column 0) and behind it (column 1), as
+    `inverse` gives it: joint 1 depends on the wrist centre and the shoulder only."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
+    centre = poses[:, :3, 3] - robot.opw.c4 * poses[:, :3, 2]
+    r_front, azimuth = _radial(robot, centre)
+    q = np.zeros((len(poses), 2, 6))
+    for shoulder, r in enumerate((r_front, -r_front)):
+        q[:, shoulder, 0] = _wrap(azimuth - np.arctan2(robot.opw.b, r))
+    return from_solver(robot, q)[:, :, 0]
+
+
+def _shoulder_elbow(robot: RobotModel, centre: np.ndarray, arms: range | list[int]
+                    ) -> dict[int, np.ndarray]:
+    """centre : (n, 3) wrist centres -> {arm: (n, 3) (q1, q2, q3)} for each arm index in `arms`
+    (2 * shoulder + elbow).
+
+    NaN rows where the wrist centre is out of the arm's reach.
     """
     p = robot.opw
-    rho2 = centre[:, 0] ** 2 + centre[:, 1] ** 2
-    # Radial coordinate of C in the arm plane: + in front of axis 1, - behind it.
-    r_front = np.sqrt(np.maximum(rho2 - p.b ** 2, 0.0))
-    r_front = np.where(rho2 >= p.b ** 2, r_front, np.nan)
+    r_front, azimuth = _radial(robot, centre)
     h = centre[:, 2] - p.c1
     k = np.hypot(p.c3, p.a2)
     psi = np.arctan2(p.a2, p.c3)
-    out = np.empty((len(centre), 4, 3))
-    azimuth = np.arctan2(centre[:, 1], centre[:, 0])
-    for shoulder, r in enumerate((r_front, -r_front)):
+    out: dict[int, np.ndarray] = {}
+    for shoulder in sorted({a >> 1 for a in arms}):
+        r = r_front if shoulder == 0 else -r_front
         q1 = azimuth - np.arctan2(p.b, r)
         dx = r - p.a1
         s2 = dx ** 2 + h ** 2
@@ -126,13 +150,17 @@ def _shoulder_elbow(robot: RobotModel, centre: np.ndarray) -> np.ndarray:
         # Round-off may push a just-reachable pose past +-1; anything beyond is out of reach.
         cos_g = np.where(np.abs(cos_g) <= 1.0 + 1e-12, np.clip(cos_g, -1.0, 1.0), np.nan)
         beta = np.arctan2(dx, h)
-        for elbow, sign in enumerate((1.0, -1.0)):
-            g = sign * np.arccos(cos_g)  # sin g > 0: wrist centre in front of the lower arm
+        for elbow in (0, 1):
+            if 2 * shoulder + elbow not in arms:
+                continue
+            g = np.arccos(cos_g) if elbow == 0 else -np.arccos(cos_g)
+            # sin g > 0: wrist centre in front of the lower arm
             q2 = beta - np.arctan2(k * np.sin(g), p.c2 + k * np.cos(g))
             q3 = g - psi - 0.5 * np.pi
-            out[:, 2 * shoulder + elbow] = np.column_stack([q1, q2, q3])
-    out[np.isnan(out).any(axis=2)] = np.nan  # a branch that does not exist is a NaN row
-    return _wrap(out)
+            arm = np.column_stack([q1, q2, q3])
+            arm[np.isnan(arm).any(axis=1)] = np.nan  # a branch that does not exist: NaN row
+            out[2 * shoulder + elbow] = _wrap(arm)
+    return out
 
 
 def _wrap(angles: np.ndarray) -> np.ndarray:
@@ -140,23 +168,50 @@ def _wrap(angles: np.ndarray) -> np.ndarray:
     return np.pi - np.mod(np.pi - angles, TWO_PI)
 
 
-def _wrist(R3: np.ndarray, R_flange: np.ndarray) -> np.ndarray:
-    """R3, R_flange : (m, 3, 3) -> (m, 2, 3) (q4, q5, q6) for q5 >= 0 (index 0) and q5 <= 0."""
-    M = np.swapaxes(R3, -1, -2) @ R_flange
-    s5 = np.hypot(M[:, 1, 0], M[:, 2, 0])
-    q5 = np.arctan2(s5, M[:, 0, 0])
-    q4 = np.arctan2(M[:, 1, 0], -M[:, 2, 0])
-    q6 = np.arctan2(M[:, 0, 1], M[:, 0, 2])
+def _wrist(arm: np.ndarray, R_flange: np.ndarray, signs: tuple[int, ...]
+           ) -> dict[int, np.ndarray]:
+    """arm : (m, 3) (q1, q2, q3), R_flange : (m, 3, 3) -> {wrist: (m, 3) (q4, q5, q6)} for
+    q5 >= 0 (wrist 0) and q5 <= 0 (wrist 1), those in `signs`.
+
+    M = R_link3^T R_flange with R_link3 = Rz(q1) Ry(q2 + q3), written out entry by entry (the
+    seven entries used): no 3 x 3 products of stacked matrices."""
+    c1, s1 = np.cos(arm[:, 0]), np.sin(arm[:, 0])
+    theta = arm[:, 1] + arm[:, 2]
+    ct, st = np.cos(theta), np.sin(theta)
+    F = R_flange
+    # Row j of Rz(q1)^T R_flange's first two rows: u = c1 F0j + s1 F1j, M1j = c1 F1j - s1 F0j;
+    # then Ry(theta)^T: M0j = ct u - st F2j, M2j = st u + ct F2j.
+    u0 = c1 * F[:, 0, 0] + s1 * F[:, 1, 0]
+    u1 = c1 * F[:, 0, 1] + s1 * F[:, 1, 1]
+    u2 = c1 * F[:, 0, 2] + s1 * F[:, 1, 2]
+    m00 = ct * u0 - st * F[:, 2, 0]
+    m10 = c1 * F[:, 1, 0] - s1 * F[:, 0, 0]
+    m20 = st * u0 + ct * F[:, 2, 0]
+    m01 = ct * u1 - st * F[:, 2, 1]
+    m02 = ct * u2 - st * F[:, 2, 2]
+    m11 = c1 * F[:, 1, 1] - s1 * F[:, 0, 1]
+    m21 = st * u1 + ct * F[:, 2, 1]
+    s5 = np.hypot(m10, m20)
+    q5 = np.arctan2(s5, m00)
+    q4 = np.arctan2(m10, -m20)
+    q6 = np.arctan2(m01, m02)
     # Wrist singularity (q5 = 0): only q4 + q6 is defined; put it all on q6.
     singular = s5 < 1e-12
-    q4 = np.where(singular, 0.0, q4)
-    q6 = np.where(singular, np.arctan2(M[:, 2, 1], M[:, 1, 1]), q6)
-    flipped = np.column_stack([q4 + np.pi, -q5, q6 + np.pi])
-    flipped[singular] = np.column_stack([q4, q5, q6])[singular]
-    return _wrap(np.stack([np.column_stack([q4, q5, q6]), flipped], axis=1))
+    if singular.any():
+        q4 = np.where(singular, 0.0, q4)
+        q6 = np.where(singular, np.arctan2(m21, m11), q6)
+    out: dict[int, np.ndarray] = {}
+    if 0 in signs:
+        out[0] = _wrap(np.column_stack([q4, q5, q6]))
+    if 1 in signs:
+        flipped = np.column_stack([q4 + np.pi, -q5, q6 + np.pi])
+        flipped[singular] = np.column_stack([q4, q5, q6])[singular]
+        out[1] = _wrap(flipped)
+    return out
 
 
-def inverse(robot: RobotModel, poses: np.ndarray, within_limits: bool = True) -> np.ndarray:
+def inverse(robot: RobotModel, poses: np.ndarray, within_limits: bool = True,
+            branch: int | None = None) -> np.ndarray:
     """All inverse kinematic solutions of tool0 poses.
 
     poses : (n, 4, 4) tool0 poses in the base frame -> (n, 8, 6) joint angles, rad, indexed by
@@ -165,22 +220,25 @@ def inverse(robot: RobotModel, poses: np.ndarray, within_limits: bool = True) ->
     within_limits : when True, each angle is the in-limit representative q + 2 pi k closest to 0
     (joints 4 and 6 have more than a turn of travel, joint 3 reaches past -pi), and a branch with
     any joint outside its limits is a NaN row. When False, angles are in (-pi, pi] unfiltered.
+    branch : solve this branch only (the others NaN rows), as a sequence held in one branch
+    needs.
     """
     poses = np.asarray(poses, dtype=float).reshape(-1, 4, 4)
     n = len(poses)
-    R_flange = poses[:, :3, :3] @ FLANGE_R_TOOL0.T
+    # R_tool0 FLANGE_R_TOOL0^T, column by column (FLANGE_R_TOOL0 only permutes and negates).
+    R_flange = np.stack([poses[:, :3, 2], poses[:, :3, 1], -poses[:, :3, 0]], axis=2)
     centre = poses[:, :3, 3] - robot.opw.c4 * poses[:, :3, 2]
-    arm = _shoulder_elbow(robot, centre)  # (n, 4, 3)
-    q = np.full((n, 4, 2, 6), np.nan)
-    q[:, :, :, :3] = arm[:, :, None, :]
-    flat = arm.reshape(-1, 3)
-    ok = np.all(np.isfinite(flat), axis=1)
-    R3 = np.zeros((len(flat), 3, 3))
-    R3[ok] = (_rot(2, flat[ok, 0]) @ _rot(1, flat[ok, 1] + flat[ok, 2]))
-    wrist = np.full((len(flat), 2, 3), np.nan)
-    wrist[ok] = _wrist(R3[ok], np.repeat(R_flange, 4, axis=0)[ok])
-    q[:, :, :, 3:] = wrist.reshape(n, 4, 2, 3)
-    q = from_solver(robot, q.reshape(n, N_BRANCHES, 6))
+    wanted = range(N_BRANCHES) if branch is None else [int(branch)]
+    arms = _shoulder_elbow(robot, centre, sorted({b >> 1 for b in wanted}))
+    q = np.full((n, N_BRANCHES, 6), np.nan)
+    for a, arm in arms.items():
+        ok = np.flatnonzero(np.isfinite(arm[:, 0]))
+        signs = tuple(w for w in (0, 1) if 2 * a + w in wanted)
+        wrists = _wrist(arm[ok], R_flange[ok], signs)
+        for w, wrist in wrists.items():
+            q[ok, 2 * a + w, :3] = arm[ok]
+            q[ok, 2 * a + w, 3:] = wrist
+    q = from_solver(robot, q)
     return in_limits(robot, q) if within_limits else q
 
 
