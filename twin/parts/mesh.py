@@ -39,6 +39,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError, PlanningError
 from ..geometry.curve import Curve
+from ..memory import return_large_frees
 from .surface import Surface, mesh_sha256
 
 UP_MAX_TILT_DEG = 75.0
@@ -335,46 +336,9 @@ class MeshSurface(Surface):
     def from_file(cls, path: str | Path, unit: str = "mm", faces: str = "up",
                   up: np.ndarray | None = None) -> MeshSurface:
         """Read an STL/OBJ/PLY file given in `unit` ("mm" or "m")."""
-        import trimesh
-
-        from .load import check_part_file
-
         path = Path(path)
-        check_part_file(path)
-        count = header_face_count(path)
-        check_face_count(count, path.name)
-        try:
-            mesh = (read_binary_stl(path, count)
-                    if path.suffix.lower() == ".stl" and count is not None
-                    else trimesh.load(path, force="mesh", process=False))
-        except Exception as exc:  # trimesh raises many kinds on a bad file
-            raise InputError(f"{path.name}: cannot read the mesh ({exc})", stage="part") from None
-        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-            raise InputError(f"{path.name}: the file holds no triangle faces", stage="part")
-        check_face_count(len(mesh.faces), path.name)
-        if mesh.vertices.ndim != 2 or mesh.vertices.shape[1] != 3 or mesh.faces.shape[1:] != (3,):
-            raise InputError(f"{path.name}: vertices need 3 coordinates and faces 3 vertices "
-                             f"(read {mesh.vertices.shape} and {mesh.faces.shape})", stage="part")
-        if not np.all(np.isfinite(mesh.vertices)):
-            raise InputError(f"{path.name}: the mesh has NaN or infinite coordinates",
-                             stage="part")
-        if mesh.faces.min() < 0 or mesh.faces.max() >= len(mesh.vertices):
-            raise InputError(f"{path.name}: a face refers to vertex {int(mesh.faces.max())} but "
-                             f"the file has {len(mesh.vertices)} vertices", stage="part")
-        # Before anything computes with the coordinates: 1e308 overflows their products.
-        check_size(mesh.vertices, mesh.faces, unit, path.name)
-        check_reach(mesh.vertices, unit, path.name)
-        if path.suffix.lower() == ".stl":
-            merge_vertices(mesh)
-        else:  # trimesh's also keys on vertex normals and texture coordinates, which STL lacks
-            mesh.merge_vertices()
-        mesh.update_faces(mesh.nondegenerate_faces())
-        if len(mesh.faces) == 0:
-            raise InputError(f"{path.name}: every face is degenerate (zero area)", stage="part")
-        check_manifold(mesh, path.name)
-        repair_winding(mesh, path.name)
-        mesh.apply_scale(_UNIT_SCALE[unit])
-        return cls(mesh, name=path.stem, source=str(path), unit=unit, faces=faces, up=up)
+        return cls(read_mesh(path, unit), name=path.stem, source=str(path), unit=unit,
+                   faces=faces, up=up)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -481,6 +445,55 @@ class MeshSurface(Surface):
         return mesh_sha256(self._whole.vertices, self._whole.faces)
 
 
+def read_mesh(path: str | Path, unit: str = "mm"):  # -> trimesh.Trimesh
+    """An STL/OBJ/PLY file given in `unit` ("mm" or "m") as the checked, merged and repaired
+    trimesh mesh a MeshSurface is made of, metres (a cell's obstacle needs no more of it)."""
+    import trimesh
+
+    from .load import check_part_file
+
+    path = Path(path)
+    check_part_file(path)
+    count = header_face_count(path)
+    check_face_count(count, path.name)
+    # A fine mesh's stages free arrays of tens of MB one after another: from here on they
+    # go back to the system, not into a heap that only grows (1.08-1.13 -> 0.90 GiB at the
+    # peak of a 1 M-face simulation).
+    return_large_frees()
+    try:
+        mesh = (read_binary_stl(path, count)
+                if path.suffix.lower() == ".stl" and count is not None
+                else trimesh.load(path, force="mesh", process=False))
+    except Exception as exc:  # trimesh raises many kinds on a bad file
+        raise InputError(f"{path.name}: cannot read the mesh ({exc})", stage="part") from None
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError(f"{path.name}: the file holds no triangle faces", stage="part")
+    check_face_count(len(mesh.faces), path.name)
+    if mesh.vertices.ndim != 2 or mesh.vertices.shape[1] != 3 or mesh.faces.shape[1:] != (3,):
+        raise InputError(f"{path.name}: vertices need 3 coordinates and faces 3 vertices "
+                         f"(read {mesh.vertices.shape} and {mesh.faces.shape})", stage="part")
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError(f"{path.name}: the mesh has NaN or infinite coordinates",
+                         stage="part")
+    if mesh.faces.min() < 0 or mesh.faces.max() >= len(mesh.vertices):
+        raise InputError(f"{path.name}: a face refers to vertex {int(mesh.faces.max())} but "
+                         f"the file has {len(mesh.vertices)} vertices", stage="part")
+    # Before anything computes with the coordinates: 1e308 overflows their products.
+    check_size(mesh.vertices, mesh.faces, unit, path.name)
+    check_reach(mesh.vertices, unit, path.name)
+    if path.suffix.lower() == ".stl":
+        merge_vertices(mesh)
+    else:  # trimesh's also keys on vertex normals and texture coordinates, which STL lacks
+        mesh.merge_vertices()
+    mesh.update_faces(mesh.nondegenerate_faces())
+    if len(mesh.faces) == 0:
+        raise InputError(f"{path.name}: every face is degenerate (zero area)", stage="part")
+    check_manifold(mesh, path.name)
+    repair_winding(mesh, path.name)
+    mesh.apply_scale(_UNIT_SCALE[unit])
+    return mesh
+
+
 def _drop_arrays(mesh, keep: tuple[str, ...]) -> None:
     """Delete the arrays trimesh cached on `mesh` but those named in `keep`; its cached flags
     (is_watertight, is_winding_consistent) stay."""
@@ -506,9 +519,13 @@ class ClosestFaces:
         self._triangles = np.asarray(vertices, dtype=float)[faces] if triangles is None \
             else triangles
         centre = self._triangles.mean(axis=1)
-        # corner by corner: a (m, 3, 3) difference is 69 MB more at the peak of a 1 M-face run
-        radius = np.max([np.linalg.norm(self._triangles[:, j] - centre, axis=1)
-                         for j in range(3)], axis=0)
+        # corner by corner, one (m, 3) difference at a time: at 1 M faces a (m, 3, 3) one is
+        # 72 MB, a (m, 3) one 24, and this is built at the peak of a simulation (the deviation)
+        radius = np.zeros(len(centre))
+        for j in range(3):
+            gap = self._triangles[:, j] - centre
+            np.maximum(radius, np.linalg.norm(gap, axis=1), out=radius)
+        del gap
         used = np.zeros(len(vertices), dtype=bool)
         used[faces] = True
         self._vertices = cKDTree(np.asarray(vertices, dtype=float)[used])
@@ -519,7 +536,9 @@ class ClosestFaces:
         self._classes = []
         for k in np.unique(level):
             members = np.flatnonzero(level == k)
-            self._classes.append((cKDTree(centre[members]), members, largest / 2.0**k))
+            # one class (faces alike, as a fine tessellation's are): the centres, not a copy
+            at = centre if len(members) == len(centre) else centre[members]
+            self._classes.append((cKDTree(at), members, largest / 2.0**k))
 
     def query(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """points (n, 3) float -> the closest mesh point to each (n, 3), its distance (n,) and

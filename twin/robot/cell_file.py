@@ -280,13 +280,13 @@ def _obstacles(items: Any, path: Path, text: str, bad, pose) -> tuple[ObstacleSp
 
 def _mesh(file: Path, unit: str, where: str, line: int, bad
           ) -> tuple[np.ndarray, np.ndarray] | None:
-    from ..parts.mesh import MeshSurface
+    from ..parts.mesh import read_mesh
 
     if unit not in ("mm", "m"):
         bad(line, f"{where}: unit must be mm or m, got {unit!r}")
         return None
     try:
-        mesh = MeshSurface.from_file(file, unit=unit, faces="all").to_mesh()
+        mesh = read_mesh(file, unit)  # its triangles: no part's sections, normals or copy
     except InputError as exc:
         bad(line, f"{where}: mesh {file}: {exc.message}")
         return None

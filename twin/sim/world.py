@@ -177,9 +177,12 @@ def mesh_tiles(vertices: np.ndarray, faces: np.ndarray, max_faces: int = TILE_FA
     where the faces spread evenly) and the lowest and highest corners (t, 3) of each tile's
     axis-aligned box (`tile_mesh` makes a tile's own mesh).
     """
-    # The corners apart: reductions over the middle axis of (f, 3, 3) are ten times slower.
-    a, b, c = (vertices[faces[:, k]] for k in range(3))
-    centroids = (a + b + c) / 3.0
+    # Corner by corner, one (f, 3) array at a time (a million faces' corners are 24 MB each):
+    # reductions over the middle axis of (f, 3, 3) are ten times slower.
+    centroids = vertices[faces[:, 0]]
+    centroids += vertices[faces[:, 1]]
+    centroids += vertices[faces[:, 2]]
+    centroids /= 3.0
     lo, hi = centroids.min(axis=0), centroids.max(axis=0)
     size = np.maximum(hi - lo, 1e-9)
     n_tiles = max(1, int(np.ceil(len(faces) / max_faces)))
@@ -187,15 +190,22 @@ def mesh_tiles(vertices: np.ndarray, faces: np.ndarray, max_faces: int = TILE_FA
     ny = max(1, int(np.ceil(n_tiles / nx)))
     ix = np.minimum((nx * (centroids[:, 0] - lo[0]) / size[0]).astype(int), nx - 1)
     iy = np.minimum((ny * (centroids[:, 1] - lo[1]) / size[1]).astype(int), ny - 1)
+    del centroids
     cell = ix * ny + iy
     # One stable sort, then each tile's faces in their order: a mask per tile over every face
     # would cost tiles x faces.
     order = np.argsort(cell, kind="stable")
     starts = np.r_[0, np.flatnonzero(np.diff(cell[order])) + 1]
     # Each tile's box from its faces' own boxes, reduced over the sorted runs at once.
-    box_lo = np.minimum.reduceat(np.minimum(np.minimum(a, b), c)[order], starts)
-    box_hi = np.maximum.reduceat(np.maximum(np.maximum(a, b), c)[order], starts)
-    return np.split(order, starts[1:]), box_lo, box_hi
+    corners = faces[order]
+    boxes = []
+    for extreme in (np.minimum, np.maximum):
+        box = vertices[corners[:, 0]]
+        extreme(box, vertices[corners[:, 1]], out=box)
+        extreme(box, vertices[corners[:, 2]], out=box)
+        boxes.append(extreme.reduceat(box, starts))
+        del box
+    return np.split(order, starts[1:]), boxes[0], boxes[1]
 
 
 def tile_mesh(vertices: np.ndarray, faces: np.ndarray, share: np.ndarray
@@ -246,7 +256,10 @@ class World:
             require_display()
         self.cell = cell
         self.gui = gui
-        self._part_mesh = part_mesh
+        # Its vertices and faces only: the mesh's face normals and caches (a million faces'
+        # normals are 24 MB) are not kept alive for the world's life.
+        self._part_arrays = None if part_mesh is None else (
+            np.asarray(part_mesh.vertices, dtype=float), np.asarray(part_mesh.faces, dtype=int))
         self.client = -1
 
     # --- life cycle ------------------------------------------------------------------------
@@ -303,7 +316,7 @@ class World:
         self.link_index = {name: i for i, name in self.link_names.items()}
         self._base_pose0 = pb.getBasePositionAndOrientation(self.robot_id, physicsClientId=cid)
         self.bodies = {self.robot_id: "robot"}
-        self.part_id = self._add_part() if self._part_mesh is not None else None
+        self.part_id = self._add_part() if self._part_arrays is not None else None
         self.table_id = self._add_box(TABLE, self.cell.table_size, self.cell.base_T_table)
         self.obstacle_ids = [self._add_obstacle(o) for o in self.cell.obstacles]
         self._mesh_offset = self._calibrate_mesh_offset()
@@ -334,9 +347,7 @@ class World:
 
     def _add_part(self) -> int:
         cid = self.client
-        mesh = self._part_mesh
-        vertices = np.asarray(mesh.vertices, dtype=float)
-        faces = np.asarray(mesh.faces, dtype=int)
+        vertices, faces = self._part_arrays
         # Headless, the part body only names the part: no query reads its geometry (the
         # clearance check asks the helpers below, the laser casts in scenes of its own), and
         # a concave shape of the whole mesh costs a third of the world's creation. The
