@@ -5,10 +5,12 @@ of 450 x 220 mm at 100 k and 1 M faces, and the 400 x 300 mm sheet as a single-f
 Each figure is a whole `twin plan` command as a user runs it (a fresh process, every usable
 core): "planning" is its timings.json `total`, "command" its wall time from start to plan.json
 written (reading the part included), memory its peak resident size. Planning figures are the
-least of `--repeat` runs; the 1 M-face runs are made once. The default part is planned first:
-times are also given normalised by its planning time against the issue's (bench/aims.py), and
-the aims are judged on those, since a shared machine can be many times slower than the one
-the issue was measured on (then the absolute figures say little).
+least of `--repeat` runs; the 1 M-face runs are made once. The growth from 100 k to 1 M faces
+is judged on the planning times, not the commands' (their start-up does not grow with the
+part, and would flatter it). The default part is planned first: times are also given
+normalised by its planning time against the issue's (bench/aims.py), and the aims are judged
+on those, since a shared machine can be many times slower than the one the issue was measured
+on (then the absolute figures say little).
 
     python -m bench.bench_aims_mesh [--repeat 3]
 """
@@ -84,7 +86,7 @@ def main(argv: list[str] | None = None) -> None:
         small = write_sheet_stl(folder / "strip-100k.stl", 100_000, STRIP)
         big = write_sheet_stl(folder / "strip-1m.stl", 1_000_000, STRIP)
         n0, n1 = stl_faces(small), stl_faces(big)
-        run0, run1 = measure_plan(str(small)), measure_plan(str(big))
+        run0, run1 = least_plan(str(small), args.repeat), measure_plan(str(big))
         aim_line(f"{n1 / 1e6:.2g} M-face STL: load + plan (command) <= {BIG_S:g} s", "50 s",
                  f"{run1.wall:.1f} s", run1.wall * scale <= BIG_S,
                  f"planning {run1.timings['total']:.2f} s, of it evaluation "
@@ -92,10 +94,15 @@ def main(argv: list[str] | None = None) -> None:
                  f"{run1.wall * scale:.1f} s")
         aim_line(f"  its peak memory <= {BIG_BYTES / 2**30:g} GB", "0.9 GB",
                  f"{run1.peak_bytes / 2**30:.2f} GB", run1.peak_bytes <= BIG_BYTES)
-        growth, nlogn = run1.wall / run0.wall, n1 * math.log(n1) / (n0 * math.log(n0))
+        # On the planning times: a command's wall time holds seconds of start-up that do not
+        # grow with the part, and would flatter the ratio.
+        p0, p1 = run0.timings["total"], run1.timings["total"]
+        growth, nlogn = p1 / p0, n1 * math.log(n1) / (n0 * math.log(n0))
         aim_line(f"  growth {n0 // 1000} k -> {n1 / 1e6:.2g} M faces <= n log n (x{nlogn:.1f})",
-                 "x16 for x8.7 faces", f"x{growth:.1f} ({run0.wall:.1f} s)", growth <= nlogn,
-                 "command wall times")
+                 "x16 for x8.7 faces", f"x{growth:.1f} ({p0:.2f} -> {p1:.2f} s)",
+                 growth <= nlogn,
+                 f"planning times, {n0 // 1000} k the least of {args.repeat}; command wall "
+                 f"times x{run1.wall / run0.wall:.1f} ({run0.wall:.1f} -> {run1.wall:.1f} s)")
 
 
 if __name__ == "__main__":
