@@ -107,6 +107,46 @@ def _fuse_solids(shape):
     return fused
 
 
+def general_face_shapes() -> dict[str, object]:
+    """Parts whose scanned faces take the general plane cut (twin.parts.cad: planes x = const
+    are not iso-lines), in metres, by kind: "turned" the default part's surface as a sheet
+    turned 30 deg about Z and trimmed to an X-aligned box (a trimmed face whose sweep ends are
+    trim edges), "turned-wavy" the same of the 400 x 300 mm wavy sheet (a second size, other
+    knots), "notched" the default solid with a corner cut out (a trim edge across the face),
+    "drilled" the default solid with a 30 mm hole, "cylinder" a half cylinder about X (an
+    analytic face, GeomConvert's rational form)."""
+    import math
+
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Common, BRepAlgoAPI_Cut
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeBox, BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax1, gp_Ax2, gp_Dir, gp_Pnt, gp_Trsf
+
+    from twin.parts.synthetic import wavy_sheet
+
+    occ()
+
+    def turned(part: BSplineSurface, half: tuple[float, float]):
+        spin = gp_Trsf()
+        spin.SetRotation(gp_Ax1(gp_Pnt(0, 0, 0), gp_Dir(0, 0, 1)), math.radians(30.0))
+        sheet = BRepBuilderAPI_Transform(part_shape(part, solid=False), spin, True).Shape()
+        box = BRepPrimAPI_MakeBox(gp_Pnt(-half[0], -half[1], -0.2), 2 * half[0], 2 * half[1],
+                                  0.4).Shape()
+        return BRepAlgoAPI_Common(sheet, box).Shape()
+
+    default = load_builtin("freeform-500x250")
+    solid = part_shape(default)
+    drill = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(0.05, 0.02, -0.1), gp_Dir(0, 0, 1)), 0.03,
+                                     0.3).Shape()
+    corner = BRepPrimAPI_MakeBox(gp_Pnt(0.15, 0.06, -0.1), 0.2, 0.2, 0.3).Shape()
+    axis = gp_Ax2(gp_Pnt(-0.2, 0.0, 0.0), gp_Dir(1.0, 0.0, 0.0), gp_Dir(0.0, 1.0, 0.0))
+    return {"turned": turned(default, (0.2, 0.1)),
+            "turned-wavy": turned(wavy_sheet((400.0, 300.0)), (0.15, 0.1)),
+            "notched": BRepAlgoAPI_Cut(solid, corner).Shape(),
+            "drilled": BRepAlgoAPI_Cut(solid, drill).Shape(),
+            "cylinder": BRepPrimAPI_MakeCylinder(axis, 0.1, 0.4, math.pi).Shape()}
+
+
 def export(name: str, out: Path, *, unit: str = "mm", fmt: str = "step", solid: bool = True,
            split_v: Sequence[float] = ()) -> Path:
     """Write built-in part `name` to out/<name>.<step|igs> and return the path."""

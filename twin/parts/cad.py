@@ -13,16 +13,25 @@ keep their own parametrisation) or GeomConvert's exact rational form of an analy
 normals and curvature are then numpy evaluations of the rational tensor-product formula, so a
 section costs vectorised arithmetic rather than one OpenCascade call per point.
 
-Sections: GeomInt_IntSS cuts each chosen face's surface with the plane x = c, and the face
-classifier keeps the stretches on the trimmed face (their ends found by bisection). That only
-seeds the curve: on each piece the curve runs along the face parameter w (u or v) that moves
-most across it, and the other parameter is solved by Newton so that x(u, w) = c to rounding,
-which puts every point exactly on both the face and the plane, and gives exact derivatives by
-implicit differentiation. Pieces are chained in +Y order and given parameter intervals in
-proportion to their lengths, so a section crosses face boundaries seamlessly: the end of one
-piece is the start of the next. Pieces apart (a hole) follow each other, the gap taking no
-parameter range, as in mesh sections. A face whose planes x = const are iso-lines (the built-in
-parts) gets exactly the built-in parametrisation, so every sampler decides as on the built-in.
+Sections: a face that is its whole patch (any surface kind) or a trimmed B-spline face is cut
+without OpenCascade's intersection (_contour_pieces): marching squares trace the plane's
+contour x = c on a grid of the patch (every knot span cut in a few steps), each contour's ends
+are solved on the patch's sides (1-D Newton along the side's poles), and a trimmed face's edges
+(their curves in the patch's parameters, sampled once a face) give where the boundary crosses
+the plane (brentq on the edge's curve), which splits the contour; the stretches between are
+kept where they lie inside the boundary (even-odd rule on the sampled edges). Other faces (a
+trimmed analytic face, whose edges are not in the patch's parameters) are cut by GeomInt_IntSS
+and kept where the face classifier says (ends by bisection). Either only seeds the curve: on
+each piece the curve runs along the face parameter w (u or v) that moves most across it, and
+the other parameter is solved by Newton so that x(u, w) = c to rounding, which puts every point
+exactly on both the face and the plane, and gives exact derivatives by implicit
+differentiation. Newton starts from the cubic Hermite interpolant of the seeds (or of the
+piece's densest solve so far, the arc table's), so it takes a step or two. Pieces are chained
+in +Y order and given parameter intervals in proportion to their lengths, so a section crosses
+face boundaries seamlessly: the end of one piece is the start of the next. Pieces apart (a
+hole) follow each other, the gap taking no parameter range, as in mesh sections. A face whose
+planes x = const are iso-lines (the built-in parts) gets exactly the built-in parametrisation,
+so every sampler decides as on the built-in.
 The spine is the same cut by the plane y = the middle of the chosen faces, along +X.
 
 An untrimmed B-spline face whose coordinate along the plane's axis is constant along one
@@ -76,6 +85,15 @@ UNIT_NAMES = {"millimetre": "mm", "metre": "m", "centimetre": "cm", "micrometre"
 _SEEDS_PER_EDGE = 33
 _NEWTON = 40
 _START_GRID = (65, 65)
+# The grid a plane's contour is traced on (_grid_axis): cells along each patch parameter.
+_GRID_CELLS = 64
+_GRID_MAX = 512
+# Samples of a trim edge, for the crossings' brackets and the inside test.
+_TRIM_SAMPLES = 129
+# A solve of more points than this starts the later ones on its piece (PlaneCurve._solve).
+_DENSE_START = 256
+# Back steps along a contour up to this share of its travel are the grid's error, not a turn.
+_TURN_SLACK = 1e-3
 _JOIN_TOL = 1e-6
 _MESH_DEFLECTION = 5e-5
 # A trial read that takes longer than this is taken for one that never ends (some mangled files
@@ -186,6 +204,14 @@ class Patch:
         return self.partials(u, v, order=0)[0]
 
     @cached_property
+    def contour_grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The grid planes are contoured on (_contour_pieces): u (mu,), v (mv,) and the patch
+        points there (mu, mv, 3)."""
+        gu = _grid_axis(self._basis[0], *self.u_range)
+        gv = _grid_axis(self._basis[1], *self.v_range)
+        return gu, gv, self.grid_partials(gu, gv)[0]
+
+    @cached_property
     def start_tree(self):
         """Where `closest_params` starts (as BSplineSurface.start_tree)."""
         from scipy.spatial import cKDTree
@@ -261,35 +287,57 @@ class CadFace:
         return bool(self.normal[2] >= UP_COS)
 
     @cached_property
-    def untrimmed(self) -> bool:
-        """Whether the face is its whole patch: a B-spline face of one wire whose edges all lie
-        on the sides of the patch's parameter box (no trim, no hole)."""
-        from OCP.BRepAdaptor import BRepAdaptor_Curve2d
+    def whole(self) -> bool:
+        """Whether the face is its whole patch, of any surface kind: one wire whose edges all
+        lie on the sides of the face's parameter box (no trim, no hole)."""
         from OCP.BRepTools import BRepTools
-        from OCP.TopAbs import TopAbs_EDGE, TopAbs_WIRE
+        from OCP.TopAbs import TopAbs_WIRE
         from OCP.TopExp import TopExp_Explorer
-        from OCP.TopoDS import TopoDS
 
-        if self.kind != "bspline":
-            return False
-        box = np.array([self.patch.u_range, self.patch.v_range])
+        box = np.reshape(BRepTools.UVBounds_s(self.face), (2, 2))
         tol = 1e-9 * np.ptp(box, axis=1)
-        if np.abs(np.reshape(BRepTools.UVBounds_s(self.face), (2, 2)) - box).max() > tol.min():
-            return False
         wires = TopExp_Explorer(self.face, TopAbs_WIRE)
         wires.Next()
         if wires.More():
             return False
-        edges = TopExp_Explorer(self.face, TopAbs_EDGE)
-        while edges.More():
-            curve = BRepAdaptor_Curve2d(TopoDS.Edge(edges.Current()), self.face)
-            edges.Next()
+        for curve in self._edge_curves():
             uv = np.array([curve.Value(t).Coord() for t in
                            np.linspace(curve.FirstParameter(), curve.LastParameter(), 9)])
             on_side = np.abs(uv[:, :, None] - box[None]) <= tol[None, :, None]  # (9, 2, 2)
             if not on_side.all(axis=0).any():  # every sample on one and the same side
                 return False
         return True
+
+    @cached_property
+    def untrimmed(self) -> bool:
+        """Whether the face is a B-spline face that is its whole patch (see `whole`)."""
+        return self.kind == "bspline" and self.whole
+
+    @cached_property
+    def trim(self) -> _Trim | None:
+        """A trimmed B-spline face's boundary (its curves on the face are in the patch's own
+        parameters), sampled for contouring; None for any other face."""
+        if self.kind != "bspline" or self.whole:
+            return None
+        curves = self._edge_curves()
+        ts = [np.linspace(c.FirstParameter(), c.LastParameter(), _TRIM_SAMPLES) for c in curves]
+        uvs = [np.array([c.Value(float(x)).Coord() for x in t]) for c, t in zip(curves, ts,
+                                                                                   strict=True)]
+        xyz = [self.patch.points(uv[:, 0], uv[:, 1]) for uv in uvs]
+        return _Trim(tuple(curves), tuple(ts), tuple(uvs), tuple(xyz))
+
+    def _edge_curves(self) -> list:
+        """The face's edges as curves in its parameter plane (BRepAdaptor_Curve2d)."""
+        from OCP.BRepAdaptor import BRepAdaptor_Curve2d
+        from OCP.TopAbs import TopAbs_EDGE
+        from OCP.TopExp import TopExp_Explorer
+        from OCP.TopoDS import TopoDS
+
+        curves, edges = [], TopExp_Explorer(self.face, TopAbs_EDGE)
+        while edges.More():
+            curves.append(BRepAdaptor_Curve2d(TopoDS.Edge(edges.Current()), self.face))
+            edges.Next()
+        return curves
 
     @cached_property
     def iso_runs(self) -> tuple[int | None, int | None, int | None]:
@@ -590,7 +638,8 @@ def parse_faces(faces: str, model: CadModel) -> tuple[int, ...]:
 @dataclass(frozen=True, eq=False)
 class _Piece:
     """The part of a plane curve on one face: w (parameter `run`) from w0 to w1, the other
-    parameter solved on the plane; seeds (w sorted) start the solve. iso: on an iso-line (the
+    parameter solved on the plane; seeds (w sorted) start the solve, with their slopes do/dw
+    (seed_d) where they were solved exactly (a Hermite start). iso: on an iso-line (the
     other parameter constant, CadFace.iso_runs), the 1-D B-spline along w of the homogeneous
     point and its first and second derivatives across, 12 coefficients a pole (scipy's
     BSpline; 9, the point's own, where the patch is not rational); then nothing is solved."""
@@ -602,6 +651,7 @@ class _Piece:
     seed_w: np.ndarray
     seed_o: np.ndarray
     iso: BSpline | None = None
+    seed_d: np.ndarray | None = None
 
 
 class PlaneCurve(Curve):
@@ -614,6 +664,8 @@ class PlaneCurve(Curve):
                  breaks: np.ndarray) -> None:
         self.axis, self.value = axis, float(value)
         self.pieces, self.breaks = tuple(pieces), np.asarray(breaks, dtype=float)
+        # Per piece, the densest solve so far (w, o, do/dw), which starts the next ones
+        self._starts: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def _split(self, t: np.ndarray):
         t = np.clip(np.asarray(t, dtype=float), 0.0, 1.0)
@@ -623,32 +675,33 @@ class PlaneCurve(Curve):
             if sel.size:
                 span = self.breaks[i + 1] - self.breaks[i]
                 rate = (piece.w1 - piece.w0) / span
-                yield sel, piece, piece.w0 + (t[sel] - self.breaks[i]) * rate, rate
+                yield i, sel, piece, piece.w0 + (t[sel] - self.breaks[i]) * rate, rate
 
-    def _solve(self, piece: _Piece, w: np.ndarray, order: int) -> list[np.ndarray]:
+    def _solve(self, i: int, piece: _Piece, w: np.ndarray, order: int) -> list[np.ndarray]:
         """The face partials to `order` (as Patch.partials) on the plane at running parameter
-        values w : (n,). The w basis is evaluated once; each Newton step needs only the plane's
-        coordinate and the weight along the other parameter."""
-        patch, run = piece.face.patch, piece.run
-        lo, hi = patch.v_range if run == 0 else patch.u_range
+        values w : (n,) of piece i. Newton starts from the cubic Hermite interpolant of the
+        densest solve so far (the seeds at first): after the arc table's 4097 points, one step
+        that changes nothing at rounding level."""
         if piece.iso is not None:
             return _iso_partials(piece, w, order)
-        along = patch.basis(run, w, order)
-        fixed = (along[0], along[1][:, :1])
-        o = np.interp(w, piece.seed_w, piece.seed_o)
-        for _ in range(_NEWTON):
-            across = patch.basis(1 - run, o, 1)
-            h = patch.homogeneous(*((fixed, across) if run == 0 else (across, fixed)),
-                                  columns=[self.axis, 3]).reshape(len(w), 2, 2)
-            x = h[:, 0, 0] / h[:, 0, 1]
-            g = x - self.value
-            go = (h[:, 1, 0] - h[:, 1, 1] * x) / h[:, 0, 1]
-            step = np.divide(g, go, out=np.zeros_like(g), where=go != 0)
-            o = np.clip(o - step, lo, hi)
-            if np.all(np.abs(step) <= 4e-16 * (hi - lo)):
-                break
+        patch, run = piece.face.patch, piece.run
+        if i in self._starts:
+            start = _hermite(w, *self._starts[i])
+        elif piece.seed_d is None:
+            start = np.interp(w, piece.seed_w, piece.seed_o)
+        else:
+            start = _hermite(w, piece.seed_w, piece.seed_o, piece.seed_d)
+        along, o = _on_plane(patch, run, self.axis, self.value, w, start, order)
         across = patch.basis(1 - run, o, order)
-        return patch.combine(*((along, across) if run == 0 else (across, along)), order)
+        found = patch.combine(*((along, across) if run == 0 else (across, along)), order)
+        if order and len(w) > max(_DENSE_START, len(self._starts.get(i, ((),))[0])):
+            sw, so = (found[1], found[2]) if run == 0 else (found[2], found[1])
+            keep = np.concatenate([[True], np.diff(w) > 0])
+            if np.all(np.diff(w) >= 0) and keep.sum() > 1:
+                slope = np.divide(-sw[:, self.axis], so[:, self.axis],
+                                  out=np.zeros(len(w)), where=so[:, self.axis] != 0)
+                self._starts[i] = (w[keep], o[keep], slope[keep])
+        return found
 
     def _eval(self, t: np.ndarray, order: int):
         """At the curve points: the face partials to `order` in (w, o) order, i.e.
@@ -657,8 +710,8 @@ class PlaneCurve(Curve):
         t = np.atleast_1d(np.asarray(t, dtype=float))
         parts = [np.empty((len(t), 3)) for _ in range(_N_PARTIALS[order])]
         rate, sign, run_v = np.empty(len(t)), np.empty(len(t)), np.zeros(len(t), dtype=bool)
-        for sel, piece, w, dwdt in self._split(t):
-            found = self._solve(piece, w, order)
+        for i, sel, piece, w, dwdt in self._split(t):
+            found = self._solve(i, piece, w, order)
             perm = (0, 1, 2, 3, 4, 5) if piece.run == 0 else (0, 2, 1, 5, 4, 3)
             for dst, i in zip(parts, perm[: len(found)], strict=True):
                 dst[sel] = found[i]
@@ -690,7 +743,7 @@ class PlaneCurve(Curve):
     def _iso_derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         d1, d2 = np.empty((len(t), 3)), np.empty((len(t), 3))
-        for sel, piece, w, rate in self._split(t):
+        for _, sel, piece, w, rate in self._split(t):
             line = type(piece.iso).construct_fast(piece.iso.t, piece.iso.c[:, :3], piece.iso.k)
             w = np.clip(w, *(piece.face.patch.u_range, piece.face.patch.v_range)[piece.run])
             d1[sel], d2[sel] = line(w, 1) * rate, line(w, 2) * rate**2
@@ -712,6 +765,9 @@ def _plane_pieces(model: CadModel, chosen: Sequence[int], axis: int, value: floa
     for f in (model.faces[i] for i in chosen):
         if f.iso_runs[axis] is not None:
             pieces += _iso_piece(f, f.iso_runs[axis], axis, value)
+            continue
+        if f.whole or f.trim is not None:
+            pieces += _contour_pieces(f, axis, value, value if seed_at is None else seed_at)
             continue
         # GeomInt_IntSS on the face's surface, then trimming by the face classifier, is ~100x
         # cheaper than a boolean section of the face. (Not IsDone: a face parallel to the
@@ -746,36 +802,14 @@ def _iso_piece(face: CadFace, run: int, axis: int,
     # The coordinate along the other parameter, on the face's first line along it: 1-D
     # homogeneous poles (n, 2) of (w x, w).
     line = patch._hpoles.take(0, axis=run)[:, [axis, 3]]
-
-    def coordinate(o: float) -> tuple[float, float]:
-        first, (n, dn) = across.local(np.array([o]), 1)
-        a, da = n[0] @ line[first[0]], dn[0] @ line[first[0]]
-        x = a[0] / a[1]
-        return x, (da[0] - da[1] * x) / a[1]
-
-    x_lo, x_hi = coordinate(lo)[0], coordinate(hi)[0]
+    x_lo, x_hi = _line_coordinate(across, line, lo)[0], _line_coordinate(across, line, hi)[0]
     # A plane through the face's edge may stand a rounding off its x(lo) or x(hi): the same
     # slack as CadSurface._cut gives the part's bounds.
     slack = 1e-9 * abs(x_hi - x_lo)
     if not min(x_lo, x_hi) - slack <= value <= max(x_lo, x_hi) + slack:
         return []
     value = float(np.clip(value, min(x_lo, x_hi), max(x_lo, x_hi)))
-    # Newton from the chord, kept in a bracket that bisection shrinks where Newton leaves it.
-    a, b = lo, hi
-    o = lo + (value - x_lo) / (x_hi - x_lo) * (hi - lo) if x_hi != x_lo else lo
-    for _ in range(200):
-        x, dx = coordinate(o)
-        if (x - value) * (x_lo - value) > 0:
-            a = o
-        else:
-            b = o
-        nxt = o - (x - value) / dx if dx != 0 else 0.5 * (a + b)
-        if not a <= nxt <= b:
-            nxt = 0.5 * (a + b)
-        done = abs(nxt - o) <= 4e-16 * (hi - lo)
-        o = nxt
-        if done:
-            break
+    o = _line_root(across, line, value, lo, hi)
     first, basis = across.local(np.array([o]), 2)
     block = np.moveaxis(patch._hpoles.take(first[0], axis=1 - run), 1 - run, 0)
     from scipy.interpolate import BSpline  # here: loading a part needs no scipy.interpolate
@@ -791,6 +825,41 @@ def _iso_piece(face: CadFace, run: int, axis: int,
     return [(piece, _iso_partials(piece, seed_w, 0)[0])]
 
 
+def _line_coordinate(basis: KnotBasis, line: np.ndarray, o: float) -> tuple[float, float]:
+    """A coordinate along a line of poles, (n, 2) homogeneous (w x, w) on `basis`, at o:
+    its value and derivative."""
+    first, (n, dn) = basis.local(np.array([o]), 1)
+    a, da = n[0] @ line[first[0]], dn[0] @ line[first[0]]
+    x = a[0] / a[1]
+    return x, (da[0] - da[1] * x) / a[1]
+
+
+def _line_root(basis: KnotBasis, line: np.ndarray, value: float, a: float, b: float) -> float:
+    """Where in [a, b] the coordinate along a line of poles (_line_coordinate) is `value`:
+    Newton from the chord, kept in a bracket that bisection shrinks where Newton leaves it.
+    Without a sign change in [a, b] (a plane moved just inside a side, CadSurface._cut, is
+    solved where it stands), the end nearer to the value."""
+    x_a, x_b = _line_coordinate(basis, line, a)[0], _line_coordinate(basis, line, b)[0]
+    if (x_a - value) * (x_b - value) > 0:
+        return a if abs(x_a - value) <= abs(x_b - value) else b
+    span = basis.knots[-basis.degree - 1] - basis.knots[basis.degree]
+    o = a + (value - x_a) / (x_b - x_a) * (b - a) if x_b != x_a else a
+    for _ in range(200):
+        x, dx = _line_coordinate(basis, line, o)
+        if (x - value) * (x_a - value) > 0:
+            a = o
+        else:
+            b = o
+        nxt = o - (x - value) / dx if dx != 0 else 0.5 * (a + b)
+        if not a <= nxt <= b:
+            nxt = 0.5 * (a + b)
+        done = abs(nxt - o) <= 4e-16 * span
+        o = nxt
+        if done:
+            break
+    return o
+
+
 def _iso_partials(piece: _Piece, w: np.ndarray, order: int) -> list[np.ndarray]:
     """The face partials to `order` (as Patch.partials) along an iso-line piece at w : (n,)."""
     run, patch = piece.run, piece.face.patch
@@ -802,6 +871,286 @@ def _iso_partials(piece: _Piece, w: np.ndarray, order: int) -> list[np.ndarray]:
     if h.shape[-1] == 4:
         return _partials_of(h, order)
     return [h[:, i, j] for i, j in _PARTIALS[: _N_PARTIALS[order]]]
+
+
+def _on_plane(patch: Patch, run: int, axis: int, value: float, w: np.ndarray,
+              start: np.ndarray, order: int) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+    """Newton on the other parameter o at running parameter values w : (n,), from `start`
+    (n,), so that coordinate `axis` of the patch is `value`: the w basis to `order` (as
+    Patch.basis) and o (n,). The w basis is evaluated once; each step needs only the plane's
+    coordinate and the weight along o. A step below 1e-9 of o's range is the last: Newton's
+    next would be below rounding (quadratic convergence)."""
+    lo, hi = patch.v_range if run == 0 else patch.u_range
+    along = patch.basis(run, w, order)
+    fixed = (along[0], along[1][:, :1])
+    o = np.clip(np.asarray(start, dtype=float), lo, hi)
+    active = np.arange(len(o))
+    for _ in range(_NEWTON):
+        across = patch.basis(1 - run, o[active], 1)
+        part = (fixed[0][active], fixed[1][active])
+        h = patch.homogeneous(*((part, across) if run == 0 else (across, part)),
+                              columns=[axis, 3]).reshape(len(active), 2, 2)
+        x = h[:, 0, 0] / h[:, 0, 1]
+        g = x - value
+        go = (h[:, 1, 0] - h[:, 1, 1] * x) / h[:, 0, 1]
+        step = np.divide(g, go, out=np.zeros_like(g), where=go != 0)
+        o[active] = np.clip(o[active] - step, lo, hi)
+        active = active[np.abs(step) > 1e-9 * (hi - lo)]
+        if not len(active):
+            break
+    return along, o
+
+
+def _hermite(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, ds: np.ndarray) -> np.ndarray:
+    """The cubic Hermite interpolant of values ys and slopes ds at increasing xs, at x."""
+    k = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, len(xs) - 2)
+    h = xs[k + 1] - xs[k]
+    s = np.clip((x - xs[k]) / h, 0.0, 1.0)
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * ys[k] + (s3 - 2 * s2 + s) * h * ds[k]
+            + (-2 * s3 + 3 * s2) * ys[k + 1] + (s3 - s2) * h * ds[k + 1])
+
+
+def _grid_axis(basis: KnotBasis, lo: float, hi: float) -> np.ndarray:
+    """Parameters of the contouring grid along one patch parameter: every knot, each span cut
+    in equal steps, at least _GRID_CELLS cells in all (a span holds at most a cubic's wiggle,
+    so a few steps a span resolve where a plane crosses it)."""
+    knots = np.unique(np.clip(basis.knots, lo, hi))
+    spans = len(knots) - 1
+    sub = max(1, min(math.ceil(_GRID_CELLS / spans), _GRID_MAX // spans))
+    steps = knots[:-1, None] + np.diff(knots)[:, None] * (np.arange(sub) / sub)
+    return np.append(steps.ravel(), hi)
+
+
+def _contours(g: np.ndarray) -> list[tuple[list[tuple[int, int, int]], np.ndarray]]:
+    """Marching squares: the zero contour of g (mu, mv) on the grid's nodes, as polylines of
+    grid-edge crossings. Each polyline: its crossings (direction 0: between nodes (i, j) and
+    (i + 1, j), 1: between (i, j) and (i, j + 1); i, j) and their fractions along the edge.
+    A polyline that ends does so on the grid's boundary; closed loops come back to their
+    first crossing. A saddle cell is split as its centre's sign says."""
+    pos = g >= 0
+    cross_u = pos[:-1] != pos[1:]   # (mu - 1, mv): edges along u
+    cross_v = pos[:, :-1] != pos[:, 1:]  # (mu, mv - 1): edges along v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac_u = np.where(cross_u, g[:-1] / (g[:-1] - g[1:]), 0.0)
+        frac_v = np.where(cross_v, g[:, :-1] / (g[:, :-1] - g[:, 1:]), 0.0)
+    # A cell's sides: bottom (0, i, j), top (0, i, j + 1), left (1, i, j), right (1, i + 1, j).
+    sides = np.stack([cross_u[:, :-1], cross_u[:, 1:], cross_v[:-1], cross_v[1:]])
+    links: dict[tuple[int, int, int], list[tuple[int, int, int]]] = {}
+
+    def link(a: tuple[int, int, int], b: tuple[int, int, int]) -> None:
+        links.setdefault(a, []).append(b)
+        links.setdefault(b, []).append(a)
+
+    for i, j in zip(*np.nonzero(sides.any(axis=0)), strict=True):
+        i, j = int(i), int(j)
+        names = ((0, i, j), (0, i, j + 1), (1, i, j), (1, i + 1, j))
+        on = [names[k] for k in range(4) if sides[k, i, j]]
+        if len(on) == 2:
+            link(*on)
+        elif len(on) == 4:
+            centre = g[i:i + 2, j:j + 2].mean() >= 0
+            if centre == pos[i, j]:  # the corners (i, j) and (i + 1, j + 1) join
+                link(names[0], names[3])
+                link(names[2], names[1])
+            else:
+                link(names[0], names[2])
+                link(names[1], names[3])
+    lines = []
+    ends = [k for k, v in links.items() if len(v) == 1]
+    seen: set[tuple[int, int, int]] = set()
+    for first in ends + list(links):
+        if first in seen:
+            continue
+        path, prev, node = [first], None, first
+        seen.add(first)
+        while True:
+            nxt = [n for n in links[node] if n != prev and n not in seen]
+            if not nxt:
+                if len(path) > 2 and first in links[node] and prev != first:
+                    path.append(first)  # a closed loop
+                break
+            prev, node = node, nxt[0]
+            path.append(node)
+            seen.add(node)
+        fr = np.array([(frac_u if d == 0 else frac_v)[i, j] for d, i, j in path])
+        lines.append((path, fr))
+    return lines
+
+
+@dataclass(frozen=True, eq=False)
+class _Trim:
+    """A trimmed B-spline face's boundary: every edge's curve on the face (pcurve, in the
+    patch's own parameters, which a B-spline face keeps), sampled at `t` to `uv`, and the
+    patch's points there; the segments between samples classify points (even-odd rule)."""
+
+    curves: tuple
+    t: tuple[np.ndarray, ...]
+    uv: tuple[np.ndarray, ...]
+    xyz: tuple[np.ndarray, ...]
+
+    @cached_property
+    def segments(self) -> np.ndarray:
+        return np.concatenate([np.stack([uv[:-1], uv[1:]], axis=1) for uv in self.uv])
+
+    def inside(self, uv: np.ndarray) -> np.ndarray:
+        """uv : (n, 2) -> (n,) bool, inside the boundary's loops (even-odd)."""
+        a, b = self.segments[:, 0], self.segments[:, 1]
+        q = np.asarray(uv, dtype=float)[:, None]
+        spans = (a[None, :, 1] > q[..., 1]) != (b[None, :, 1] > q[..., 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            at = a[None, :, 0] + (q[..., 1] - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) \
+                / (b[None, :, 1] - a[None, :, 1])
+        return (np.count_nonzero(spans & (at > q[..., 0]), axis=1) % 2) == 1
+
+    def crossings(self, patch: Patch, axis: int, value: float,
+                  seed_at: float) -> list[np.ndarray]:
+        """The (u, v) where the boundary crosses the plane axis = value: a sign change between
+        samples across the plane at seed_at (the contour's), refined on the edge's own curve
+        (brentq) to the patch point on the plane at value; where that plane is the boundary's
+        own (an edge lying in it), the bracket's end nearer to it."""
+        from scipy.optimize import brentq
+
+        found = []
+        for curve, t, xyz in zip(self.curves, self.t, self.xyz, strict=True):
+            g = xyz[:, axis] - seed_at
+            for k in np.flatnonzero((g[:-1] >= 0) != (g[1:] >= 0)):
+                def f(s: float, curve=curve) -> float:
+                    uv = curve.Value(s).Coord()
+                    return float(patch.points(np.array([uv[0]]), np.array([uv[1]]))[0, axis]
+                                 - value)
+
+                a, b = float(t[k]), float(t[k + 1])
+                fa, fb = f(a), f(b)
+                if (fa < 0) != (fb < 0) and fa != 0 and fb != 0:
+                    s = brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
+                else:
+                    s = a if abs(fa) <= abs(fb) else b
+                found.append(np.array(curve.Value(s).Coord()))
+        return found
+
+
+def _contour_pieces(face: CadFace, axis: int, value: float,
+                    seed_at: float) -> list[tuple[_Piece, np.ndarray]]:
+    """The pieces the plane axis = value cuts from a face that is its whole patch
+    (CadFace.whole) or a trimmed B-spline face (CadFace.trim), found without OpenCascade's
+    intersection: the plane's contour on the patch's grid (at seed_at) gives the curves and
+    their seeds, their ends are solved exactly on the patch's sides or on the trim's edge
+    curves, and the stretches between are kept where they lie inside the trim."""
+    patch = face.patch
+    gu, gv, grid = patch.contour_grid
+    params = (gu, gv)
+    box = np.array([patch.u_range, patch.v_range])
+    scale = np.ptp(box, axis=1)
+    # A plane through the face's own extreme (a side or a trim edge lying in the plane) meets
+    # the grid's nodes or the edge's samples there at rounding level, either side: it is
+    # contoured a little inside, and solved where it is.
+    lo, hi = face.box[:, axis]
+    seed_at = float(np.clip(seed_at, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo)))
+    trim = face.trim
+    crossings = [] if trim is None else trim.crossings(patch, axis, value, seed_at)
+    out = []
+    for path, frac in _contours(grid[..., axis] - seed_at):
+        uv = np.empty((len(path), 2))
+        for k, ((d, i, j), f) in enumerate(zip(path, frac, strict=True)):
+            node = np.array([gu[i], gv[j]])
+            nxt = (gu[i + 1], gv[j]) if d == 0 else (gu[i], gv[j + 1])
+            uv[k] = node + f * (np.array(nxt) - node)
+        closed = len(path) > 2 and path[0] == path[-1]
+        ends = []
+        for (d, i, j) in (path[0], path[-1]):
+            if closed:
+                ends.append(None)
+                continue
+            # An open contour ends on the grid's boundary: on the edge along u at v = gv[j] or
+            # along v at u = gu[i], a side of the patch.
+            along, fixed = d, (gv[j] if d == 0 else gu[i])
+            k = i if d == 0 else j
+            # The side is the patch's first or last line of poles along `along` (clamped).
+            side = 0 if (j if d == 0 else i) == 0 else -1
+            line = patch._hpoles.take(side, axis=1 - along)[:, [axis, 3]]
+            root = _line_root(patch._basis[along], line, value, params[along][k],
+                              params[along][k + 1])
+            ends.append(np.array([root, fixed]) if d == 0 else np.array([fixed, root]))
+        # Where the stretches along the polyline (positions: segment index + fraction) start
+        # and end: its own ends and the trim's crossings nearest to it.
+        last = len(uv) - 1.0
+        cuts = [(0.0, ends[0]), (last, ends[1])]
+        cell = max(np.diff(gu).max() / scale[0], np.diff(gv).max() / scale[1])
+        for c in crossings:
+            at, gap = _position_on(uv, c, scale)
+            on_side = np.any(np.minimum(np.abs(c - box[:, 0]), np.abs(c - box[:, 1]))
+                             <= 1e-9 * scale)
+            # An edge along a side of the patch crosses the plane where the contour ends.
+            if gap < 2.0 * cell and not (on_side and min(at, last - at) < 0.5):
+                cuts.append((at, c))
+        cuts.sort(key=lambda item: item[0])
+        for (pa, ea), (pb, eb) in itertools.pairwise(cuts):
+            if pb - pa < 1e-9:
+                continue
+            mid = _point_on(uv, 0.5 * (pa + pb))
+            if trim is not None and not trim.inside(mid[None])[0]:
+                continue
+            inner = uv[math.floor(pa) + 1: math.ceil(pb)]
+            ea = _point_on(uv, pa) if ea is None else ea
+            eb = _point_on(uv, pb) if eb is None else eb
+            out.append(_solved_piece(face, axis, value, np.vstack([ea, inner, eb])))
+    return out
+
+
+def _position_on(poly: np.ndarray, q: np.ndarray, scale: np.ndarray) -> tuple[float, float]:
+    """The position (segment index + fraction) of the point of polyline `poly` (k, 2) nearest
+    to q (2,), and that distance, both in parameters scaled by `scale` (2,)."""
+    a, b = poly[:-1] / scale, poly[1:] / scale
+    d = b - a
+    qs = q / scale
+    f = np.clip(np.einsum("kd,kd->k", qs - a, d) / np.maximum(np.einsum("kd,kd->k", d, d),
+                                                              1e-300), 0.0, 1.0)
+    gaps = np.linalg.norm(a + f[:, None] * d - qs, axis=1)
+    k = int(np.argmin(gaps))
+    return k + float(f[k]), float(gaps[k])
+
+
+def _point_on(poly: np.ndarray, at: float) -> np.ndarray:
+    k = min(math.floor(at), len(poly) - 2)
+    return poly[k] + (at - k) * (poly[k + 1] - poly[k])
+
+
+def _solved_piece(face: CadFace, axis: int, value: float,
+                  uv: np.ndarray) -> tuple[_Piece, np.ndarray]:
+    """A piece from its exact ends and the contour's points between, uv (k, 2): the running
+    parameter (strictly monotone, the larger share of its range) and the seeds solved on the
+    plane with their slopes do/dw (implicit differentiation), which start later solves."""
+    patch = face.patch
+    ranges = np.array([patch.u_range, patch.v_range])
+    total = np.abs(uv[-1] - uv[0])
+    spans = total / np.ptp(ranges, axis=1)
+    # The contour's points between the exact ends stand off the curve by the grid's
+    # interpolation error: on a stretch a cell or two long, back steps of that size are not
+    # the curve turning back.
+    travel = np.abs(np.diff(uv, axis=0)).sum(axis=0)
+    monotone = [bool(spans[i] > 0 and travel[i] <= total[i] * (1 + _TURN_SLACK)) for i in (0, 1)]
+    candidates = [i for i in (0, 1) if monotone[i]]
+    if not candidates:
+        raise InputError(f"face {face.index}: a section turns back in both face parameters; "
+                         "this face cannot be scanned in planes x = const", stage="part")
+    run = max(candidates, key=lambda i: spans[i])
+    if uv[-1, run] < uv[0, run]:
+        uv = uv[::-1]
+    w, o = uv[:, run], uv[:, 1 - run]
+    inner = np.concatenate([[True], (w[1:-1] > w[0]) & (w[1:-1] < w[-1]), [True]])
+    w, o = w[inner], o[inner]
+    keep = np.concatenate([[True], np.diff(w) > 0])
+    keep[-1] = True
+    w, o = w[keep], o[keep]
+    along, o = _on_plane(patch, run, axis, value, w, o, 1)
+    across = patch.basis(1 - run, o, 1)
+    s, sa, so = patch.combine(*((along, across) if run == 0 else (across, along)), 1)
+    if run == 1:
+        sa, so = so, sa
+    slope = np.divide(-sa[:, axis], so[:, axis], out=np.zeros(len(w)), where=so[:, axis] != 0)
+    piece = _Piece(face, run, float(w[0]), float(w[-1]), w, o, seed_d=slope)
+    return piece, s
 
 
 def _inside_runs(face, line, uv_line, box: np.ndarray):

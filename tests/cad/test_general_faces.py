@@ -1,0 +1,113 @@
+"""Faces whose planes x = const are not iso-lines (turned, trimmed, analytic): the general plane
+cut of twin.parts.cad, checked against OpenCascade's own projection, boundary and section."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from twin.parts.cad import CadSurface
+from twin.pipeline.session import plan_part
+
+KINDS = ["turned", "turned-wavy", "notched", "drilled", "cylinder"]
+
+
+def _boundary(face):
+    """The face's wires as one compound (its trim boundary and its sides)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.TopAbs import TopAbs_WIRE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS_Compound
+
+    compound, builder = TopoDS_Compound(), BRep_Builder()
+    builder.MakeCompound(compound)
+    wires = TopExp_Explorer(face, TopAbs_WIRE)
+    while wires.More():
+        builder.Add(compound, wires.Current())
+        wires.Next()
+    return compound
+
+
+def _distance(shape, point) -> float:
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+
+    vertex = BRepBuilderAPI_MakeVertex(gp_Pnt(*map(float, point))).Vertex()
+    return BRepExtrema_DistShapeShape(vertex, shape).Value()
+
+
+def _edge_tolerance(face) -> float:
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    edges, tol = TopExp_Explorer(face, TopAbs_EDGE), 0.0
+    while edges.More():
+        tol = max(tol, BRep_Tool.Tolerance_s(TopoDS.Edge(edges.Current())))
+        edges.Next()
+    return tol
+
+
+def _occ_section_length(face, x: float) -> float:
+    """OpenCascade's own section of the face by the plane x (BRepAlgoAPI_Section), its length."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
+    from OCP.BRepGProp import BRepGProp
+    from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
+    from OCP.GProp import GProp_GProps
+
+    cut = BRepAlgoAPI_Section(face, gp_Pln(gp_Pnt(x, 0, 0), gp_Dir(1, 0, 0)))
+    props = GProp_GProps()
+    BRepGProp.LinearProperties_s(cut.Shape(), props)
+    return props.Mass()
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_general_sections_lie_on_the_face_and_end_on_its_boundary(general_files, kind):
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+    from OCP.gp import gp_Pnt
+
+    part = CadSurface.from_file(general_files[kind])
+    assert len(part.chosen) == 1
+    face = part.model.faces[part.chosen[0]]
+    assert face.iso_runs[0] is None  # the general cut, not the iso-line one
+    boundary, surface = _boundary(face.face), BRep_Tool.Surface_s(face.face)
+    tol = _edge_tolerance(face.face)
+    x0, x1 = part.sweep_range()
+    for x in (x0, x0 + 0.0123, 0.5 * (x0 + x1) + 0.0071, 0.05, x1 - 0.0077, x1):
+        curve = part.section(x)
+        t = curve.param_at_arc(np.linspace(0.0, curve.length, 41))
+        pts = curve.points(t)
+        assert np.abs(pts[:, 0] - x).max() < 1e-15
+        assert np.all(np.diff(pts[:, 1]) > 0)
+        for p in pts[::4]:
+            assert GeomAPI_ProjectPointOnSurf(gp_Pnt(*map(float, p)), surface
+                                              ).LowerDistance() < 1e-12
+        for k in range(len(curve.pieces)):
+            for end in curve.points(curve.breaks[k: k + 2]):
+                assert _distance(boundary, end) < tol + 1e-9, (x, end)
+        if x0 < x < x1:  # OpenCascade's section: the same curve, trimmed the same
+            # (its section curves are approximations, to ~1e-7 m)
+            assert curve.length == pytest.approx(_occ_section_length(face.face, x), abs=1e-6)
+
+
+def test_a_hole_splits_the_general_section(general_files):
+    part = CadSurface.from_file(general_files["drilled"])
+    across = part.section(0.05)  # through the hole's centre (x 0.05, y 0.02, radius 30 mm)
+    assert len(across.pieces) == 2
+    pts = across.points(np.linspace(0.0, 1.0, 2001))
+    assert np.hypot(pts[:, 0] - 0.05, pts[:, 1] - 0.02).min() > 0.03 - 1e-7
+    gap = across.points(across.breaks[1:2] + np.array([-1e-12, 1e-12]))
+    assert gap[1, 1] - gap[0, 1] == pytest.approx(0.06, abs=1e-7)
+
+
+@pytest.mark.parametrize("kind", ["turned", "cylinder"])
+def test_general_faces_plan(general_files, kind):
+    """A turned and trimmed face failed to plan (a point 1.2e-6 m off its plane, its end
+    solved past the face's side); both plan now, every point on its plane."""
+    result = plan_part(str(general_files[kind]), methods={"sampler": "equal-arc"},
+                       params={"sampler": {"sections": "5", "points": "15"}})
+    for section in result.plan.sections:
+        assert np.abs(section.points[:, 0] - section.origin[0]).max() < 1e-12
