@@ -18,6 +18,7 @@ from __future__ import annotations
 import _thread
 import argparse
 import contextvars
+import gc
 import importlib
 import os
 import signal
@@ -78,6 +79,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     if code != InputError.exit_code or args.debug:
         _show(held)
     return code
+
+
+def console() -> None:
+    """The `twin` program (its console script, `python -m twin`): `main`, then exit.
+
+    The objects still alive are frozen out of the garbage collector first, so the interpreter's
+    way out does not collect a heap it is about to hand back whole (measured on the default
+    plan's `twin simulate`: 0.15-0.18 of ~4.3 CPU-seconds, 0.02-0.04 frozen). Exit handlers run
+    as ever; only in-process callers of `main` (tests, scripts) keep their collector untouched.
+    """
+    code = main()
+    gc.freeze()
+    sys.exit(code)
 
 
 def _show(held: list[warnings.WarningMessage]) -> None:
@@ -177,4 +191,4 @@ def _run_stopping(args: argparse.Namespace, ctrl_c: _CtrlC) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

@@ -158,7 +158,13 @@ def new_figure(extent: list[float]) -> tuple[Any, Any, Any]:
     return fig, ax, bar
 
 
+# zlib's level for the PNGs: 3 rather than Pillow's 6 saves a third of the encoding, which is
+# most of a map's drawing (measured on the default plan's maps: coverage 0.17 -> 0.11 CPU-s,
+# deviation 0.20 -> 0.16), for files of about the same size (27 -> 32 kB, 600 -> 582 kB).
+PNG_COMPRESS_LEVEL = 3
+
+
 def png_bytes(fig: Any, dpi: int = 110) -> bytes:
     buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi)
+    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return buffer.getvalue()
