@@ -162,11 +162,14 @@ def _fly(args: argparse.Namespace, plan, surface, staged, laser, margin_mm: floa
         report.update(sides_report(plan))
     gate_failures = _gate(args, report, result.ok)
     atomic_write_text(out / "trajectory.csv", trajectory_csv(result.trajectory))
-    atomic_write_json(out / "report.json", report)
     if not args.no_view:
         from ..evaluate.view3d import write_view
 
         write_view(out, plan, surface, cell, result.trajectory, report)
+    if scan:  # the maps, drawn in the painter while this process wrote the files above
+        scan = scan.finished()
+        report["laser"] = scan.report["laser"]
+    atomic_write_json(out / "report.json", report)
     done = time.perf_counter()
     atomic_write_json(out / "timings.json", {
         "load_s": loaded - start, "simulate_s": simulated - loaded, "write_s": done - simulated,

@@ -129,10 +129,26 @@ MAX_RAYS = 1e8
 
 @dataclass(frozen=True, eq=False)
 class LaserOutcome:
-    """report : additions to report.json; timings : wall-clock figures for timings.json."""
+    """report : additions to report.json; timings : wall-clock figures for timings.json.
+    painting : the maps' painter while its maps are still being drawn (`scan_and_evaluate`
+        with `defer_maps`); None once `finished` has them in report["laser"]["files"]."""
 
     report: dict[str, Any]
     timings: dict[str, float]
+    painting: Ahead | None = None
+
+    def finished(self) -> LaserOutcome:
+        """This outcome with the deferred maps drawn and named (timings: the wait for them,
+        `laser_maps_waited_s`); itself where none are pending."""
+        if self.painting is None:
+            return self
+        waited = time.perf_counter()
+        drawn = {path.name for path in self.painting.results()}
+        laser = self.report["laser"]
+        files = {**laser["files"],
+                 **{key: name for key, name in MAP_FILES.items() if name in drawn}}
+        return LaserOutcome({**self.report, "laser": {**laser, "files": files}},
+                            {**self.timings, "laser_maps_waited_s": time.perf_counter() - waited})
 
 
 @lru_cache(maxsize=2)
@@ -357,14 +373,17 @@ def _cover(scanned_part: Future, points: np.ndarray, painter: Ahead | None, out:
 
 def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Trajectory,
                       out_dir: str | Path, options: LaserOptions | None = None,
-                      world: World | None = None, prepared: StaticPrep | None = None
-                      ) -> LaserOutcome:
+                      world: World | None = None, prepared: StaticPrep | None = None,
+                      defer_maps: bool = False) -> LaserOutcome:
     """Emulate the scan of `plan` along `trajectory`, evaluate it and write the files.
 
     world : the open PyBullet world of the cell, which says the trajectory's joints are its
         robot's: the robot's links then occlude (posed by its kinematics); without it they do
         not.
     prepared : `prepare_static(surface, cell, options)`, started earlier; None: started here.
+    defer_maps : return while the painter (its child reaped by the caller, who forked it)
+        still draws: the caller writes its own files meanwhile and then takes the maps with
+        `LaserOutcome.finished` (without a child, they are drawn there).
     """
     options = options or LaserOptions()
     out = Path(out_dir)
@@ -376,7 +395,9 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     # Threads beside the main one: coverage (a KD-tree) and the PLY file beside the deviation
     # and the tracker (ray casts). All release the GIL for most of their time.
     painter = prep.painter
-    with painter or contextlib.nullcontext(), ThreadPoolExecutor(2) as pool:
+    defer_maps = defer_maps and painter is not None
+    with (contextlib.nullcontext() if defer_maps or painter is None else painter,
+          ThreadPoolExecutor(2) as pool):
         scanner = options.emulated_scanner(plan.scanner)
         optics = ScannerOptics.from_spec(scanner)
         times, frames, joints = laser_frames(trajectory, scanner.profile_rate_hz,
@@ -430,7 +451,7 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
         if painting is not None:
             painting.result()
         evaluated = time.perf_counter()
-        if painter is not None:
+        if painter is not None and not defer_maps:
             drawn = {path.name for path in painter.results()}
             files.update({key: name for key, name in MAP_FILES.items() if name in drawn})
     report: dict[str, Any] = {
@@ -454,11 +475,13 @@ def scan_and_evaluate(plan: Plan, surface: Surface, cell: Cell, trajectory: Traj
     scan_time = len(frames) / scanner.profile_rate_hz
     timings = {"laser_setup_s": emulated - started, "laser_emulation_s": scanned - emulated,
                "laser_evaluation_s": evaluated - scanned,  # the maps' pixels included
-               # Waiting for the painter, or drawing here without one.
+               # Waiting for the painter, or drawing here without one (deferred: nothing,
+               # the wait is laser_maps_waited_s, after the caller's own files).
                "laser_maps_s": done - evaluated,
                "laser_scan_time_s": scan_time,
                "laser_emulation_over_scan_time": (scanned - emulated) / max(scan_time, 1e-9)}
-    return LaserOutcome(report=report, timings=timings)
+    return LaserOutcome(report=report, timings=timings,
+                        painting=painter if defer_maps else None)
 
 
 def show_scan(world: World, plan: Plan, cell: Cell, trajectory: Trajectory,
@@ -504,8 +527,10 @@ def laser_hook(plan: Plan, surface: Surface, cell: Cell, out_dir: str | Path,
     """The `emulate_scan` hook of `twin.pipeline.simulate.simulate`: runs `scan_and_evaluate`
     while the world is open, so the robot's links occlude; in a GUI world it then replays the
     scan with the laser line moving with the scanner (`show_scan`). The trajectory-independent
-    preparation (`prepare_static`, with `painter` where one was forked earlier) starts here, so
-    it runs while the robot twin works."""
+    preparation (`prepare_static`) starts here, so it runs while the robot twin works.
+
+    painter : a `map_painter` the caller forked earlier and reaps: the maps are then left to it
+        while the hook returns (the outcome's `finished` takes them)."""
 
     options = options or LaserOptions()
     check_ray_budget(plan, options)
@@ -513,7 +538,7 @@ def laser_hook(plan: Plan, surface: Surface, cell: Cell, out_dir: str | Path,
 
     def hook(world: World, trajectory: Trajectory) -> LaserOutcome:
         outcome = scan_and_evaluate(plan, surface, cell, trajectory, out_dir, options, world,
-                                    prepared)
+                                    prepared, defer_maps=painter is not None)
         if world.gui:
             show_scan(world, plan, cell, trajectory, out_dir, options)
         return outcome
