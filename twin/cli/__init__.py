@@ -81,6 +81,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+# The collector's first threshold in a `twin` process: Python's 700 allocations collect the
+# young objects of the imports (tens of thousands of modules' functions and classes) hundreds
+# of times; at 5000 the default plan's `twin simulate` spends 0.07-0.08 CPU-s collecting
+# instead of 0.13-0.14 (3 paired runs), peak memory alike.
+GC_THRESHOLD = 5000
+
+
 def console() -> None:
     """The `twin` program (its console script, `python -m twin`): `main`, then exit.
 
@@ -89,6 +96,7 @@ def console() -> None:
     plan's `twin simulate`: 0.15-0.18 of ~4.3 CPU-seconds, 0.02-0.04 frozen). Exit handlers run
     as ever; only in-process callers of `main` (tests, scripts) keep their collector untouched.
     """
+    gc.set_threshold(GC_THRESHOLD, *gc.get_threshold()[1:])
     code = main()
     gc.freeze()
     sys.exit(code)
