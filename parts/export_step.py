@@ -114,8 +114,11 @@ def general_face_shapes() -> dict[str, object]:
     trim edges), "turned-wavy" the same of the 400 x 300 mm wavy sheet (a second size, other
     knots), "notched" the default solid with a corner cut out (a trim edge across the face),
     "drilled" the default solid with a 30 mm hole, "cylinder" a half cylinder about X (an
-    analytic face, GeomConvert's rational form)."""
+    analytic face, GeomConvert's rational form), "bent" the wavy sheet with its inner rows bent
+    along Y by up to 20 mm (x not linear in the parameters, so a plane's curve in them is not a
+    line; its ends stay planes x = const)."""
     import math
+    from types import SimpleNamespace
 
     from OCP.BRepAlgoAPI import BRepAlgoAPI_Common, BRepAlgoAPI_Cut
     from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
@@ -134,6 +137,20 @@ def general_face_shapes() -> dict[str, object]:
                                   0.4).Shape()
         return BRepAlgoAPI_Common(sheet, box).Shape()
 
+    def bent():
+        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
+
+        part = wavy_sheet((400.0, 300.0))
+        net = np.array(part.control_net)
+        i = np.linspace(0.0, 1.0, net.shape[0])[:, None]
+        j = np.linspace(-1.0, 1.0, net.shape[1])[None, :]
+        net[..., 0] += 0.02 * np.sin(np.pi * i) * j**2
+        # BSplineSurface refuses a net whose rows leave their planes x = const; the writer
+        # needs only the net, knots and degrees.
+        surface = bspline_surface(SimpleNamespace(control_net=net, knots_u=part.knots_u,
+                                                  knots_v=part.knots_v, degree=part.degree))
+        return BRepBuilderAPI_MakeFace(surface, 1e-7).Face()
+
     default = load_builtin("freeform-500x250")
     solid = part_shape(default)
     drill = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(0.05, 0.02, -0.1), gp_Dir(0, 0, 1)), 0.03,
@@ -144,7 +161,8 @@ def general_face_shapes() -> dict[str, object]:
             "turned-wavy": turned(wavy_sheet((400.0, 300.0)), (0.15, 0.1)),
             "notched": BRepAlgoAPI_Cut(solid, corner).Shape(),
             "drilled": BRepAlgoAPI_Cut(solid, drill).Shape(),
-            "cylinder": BRepPrimAPI_MakeCylinder(axis, 0.1, 0.4, math.pi).Shape()}
+            "cylinder": BRepPrimAPI_MakeCylinder(axis, 0.1, 0.4, math.pi).Shape(),
+            "bent": bent()}
 
 
 def export(name: str, out: Path, *, unit: str = "mm", fmt: str = "step", solid: bool = True,

@@ -26,8 +26,8 @@ def cad_files(tmp_path_factory) -> dict[str, Path]:
 def general_files(tmp_path_factory) -> dict[str, Path]:
     """Faces whose planes x = const are not iso-lines, made with OpenCascade at test time
     (twin_parts.export_step.general_face_shapes): a sheet turned 30 deg about Z and trimmed to
-    an X-aligned box, a notched and a drilled solid, a half cylinder, and the turned sheet at a
-    second size."""
+    an X-aligned box, the turned sheet at a second size, a notched and a drilled solid, a half
+    cylinder, and a sheet bent across its rows."""
     from twin.parts.cad import write_cad
     from twin_parts.export_step import general_face_shapes
 

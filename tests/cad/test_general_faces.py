@@ -9,7 +9,7 @@ import pytest
 from twin.parts.cad import CadSurface
 from twin.pipeline.session import plan_part
 
-KINDS = ["turned", "turned-wavy", "notched", "drilled", "cylinder"]
+KINDS = ["turned", "turned-wavy", "notched", "drilled", "cylinder", "bent"]
 
 
 def _boundary(face):

@@ -92,6 +92,8 @@ _GRID_MAX = 512
 _TRIM_SAMPLES = 129
 # A solve of more points than this starts the later ones on its piece (PlaneCurve._solve).
 _DENSE_START = 256
+# Points whose partials are combined at once on a general piece (PlaneCurve._solve).
+_BLOCK = 512
 # Back steps along a contour up to this share of its travel are the grid's error, not a turn.
 _TURN_SLACK = 1e-3
 _JOIN_TOL = 1e-6
@@ -324,7 +326,10 @@ class CadFace:
         uvs = [np.array([c.Value(float(x)).Coord() for x in t]) for c, t in zip(curves, ts,
                                                                                    strict=True)]
         xyz = [self.patch.points(uv[:, 0], uv[:, 1]) for uv in uvs]
-        return _Trim(tuple(curves), tuple(ts), tuple(uvs), tuple(xyz))
+        from OCP.BRep import BRep_Tool
+
+        return _Trim(BRep_Tool.Surface_s(self.face), tuple(curves), tuple(ts), tuple(uvs),
+                     tuple(xyz))
 
     def _edge_curves(self) -> list:
         """The face's edges as curves in its parameter plane (BRepAdaptor_Curve2d)."""
@@ -681,7 +686,9 @@ class PlaneCurve(Curve):
         """The face partials to `order` (as Patch.partials) on the plane at running parameter
         values w : (n,) of piece i. Newton starts from the cubic Hermite interpolant of the
         densest solve so far (the seeds at first): after the arc table's 4097 points, one step
-        that changes nothing at rounding level."""
+        that changes nothing at rounding level. The partials are combined in blocks of _BLOCK
+        points, whose arrays the allocator keeps: fresh 4097-point ones cost as much in page
+        faults as the arithmetic on them (the arc table: 16 -> 12 CPU-ms)."""
         if piece.iso is not None:
             return _iso_partials(piece, w, order)
         patch, run = piece.face.patch, piece.run
@@ -693,7 +700,13 @@ class PlaneCurve(Curve):
             start = _hermite(w, piece.seed_w, piece.seed_o, piece.seed_d)
         along, o = _on_plane(patch, run, self.axis, self.value, w, start, order)
         across = patch.basis(1 - run, o, order)
-        found = patch.combine(*((along, across) if run == 0 else (across, along)), order)
+        bases = (along, across) if run == 0 else (across, along)
+        found = [np.empty((len(w), 3)) for _ in range(_N_PARTIALS[order])]
+        for a in range(0, len(w), _BLOCK):
+            b = slice(a, a + _BLOCK)
+            block = patch.combine(*((first[b], basis[b]) for first, basis in bases), order)
+            for dst, src in zip(found, block, strict=True):
+                dst[b] = src
         if order and len(w) > max(_DENSE_START, len(self._starts.get(i, ((),))[0])):
             sw, so = (found[1], found[2]) if run == 0 else (found[2], found[1])
             keep = np.concatenate([[True], np.diff(w) > 0])
@@ -982,8 +995,11 @@ def _contours(g: np.ndarray) -> list[tuple[list[tuple[int, int, int]], np.ndarra
 class _Trim:
     """A trimmed B-spline face's boundary: every edge's curve on the face (pcurve, in the
     patch's own parameters, which a B-spline face keeps), sampled at `t` to `uv`, and the
-    patch's points there; the segments between samples classify points (even-odd rule)."""
+    patch's points there; the segments between samples classify points (even-odd rule).
+    surface: the face's own Geom surface, the patch's parametrisation (one OpenCascade call a
+    point where the patch's numpy evaluation of a single point costs twenty times as much)."""
 
+    surface: object
     curves: tuple
     t: tuple[np.ndarray, ...]
     uv: tuple[np.ndarray, ...]
@@ -1003,8 +1019,7 @@ class _Trim:
                 / (b[None, :, 1] - a[None, :, 1])
         return (np.count_nonzero(spans & (at > q[..., 0]), axis=1) % 2) == 1
 
-    def crossings(self, patch: Patch, axis: int, value: float,
-                  seed_at: float) -> list[np.ndarray]:
+    def crossings(self, axis: int, value: float, seed_at: float) -> list[np.ndarray]:
         """The (u, v) where the boundary crosses the plane axis = value: a sign change between
         samples across the plane at seed_at (the contour's), refined on the edge's own curve
         (brentq) to the patch point on the plane at value; where that plane is the boundary's
@@ -1016,9 +1031,7 @@ class _Trim:
             g = xyz[:, axis] - seed_at
             for k in np.flatnonzero((g[:-1] >= 0) != (g[1:] >= 0)):
                 def f(s: float, curve=curve) -> float:
-                    uv = curve.Value(s).Coord()
-                    return float(patch.points(np.array([uv[0]]), np.array([uv[1]]))[0, axis]
-                                 - value)
+                    return self.surface.Value(*curve.Value(s).Coord()).Coord()[axis] - value
 
                 a, b = float(t[k]), float(t[k + 1])
                 fa, fb = f(a), f(b)
@@ -1048,7 +1061,7 @@ def _contour_pieces(face: CadFace, axis: int, value: float,
     lo, hi = face.box[:, axis]
     seed_at = float(np.clip(seed_at, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo)))
     trim = face.trim
-    crossings = [] if trim is None else trim.crossings(patch, axis, value, seed_at)
+    crossings = [] if trim is None else trim.crossings(axis, value, seed_at)
     out = []
     for path, frac in _contours(grid[..., axis] - seed_at):
         uv = np.empty((len(path), 2))
