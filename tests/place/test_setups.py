@@ -81,11 +81,51 @@ def test_the_set_ups_fly_and_their_clouds_merge_with_an_overlap(strip):
     area = report["scanned_area_mm2"]
     union = sum(own) * area - overlap["area_mm2"]
     assert union == pytest.approx(report["coverage_fraction"] * area, abs=2.0)
+    # Each set-up flies as twin place reported it (test_the_search_flies_... says why).
+    found = json.loads((tmp / "pl" / "place.json").read_text())
+    assert [s["cycle_time_s"] for s in report["setups"]] == [
+        s["cycle_time_s"] for s in found["setups"]]
     assert report["cycle_time_s"] == pytest.approx(
         sum(json.loads((tmp / "s" / s["folder"] / "report.json").read_text())["cycle_time_s"]
             for s in report["setups"]), abs=1e-3)
     assert (tmp / "s" / "cloud.ply").stat().st_size > 0
     assert "union of the set-ups" in r.stdout and "set-up 2:" in r.stdout
+
+
+def test_the_search_flies_each_set_up_as_its_place_json_records_it(strip):
+    """What twin place reports of a set-up is the flight that twin simulate --setups makes of
+    its place.json entry: the same strokes, a cut between viewpoints to the bit, and the same
+    seat pose. (door-skin's set-up 2 showed 39.84 s in place and flew 47.92 s: its cut ends,
+    read back 0.4 um off, tipped its first stroke's IK branch between two mirrored ones whose
+    costs differ by 1e-16.) The twin is not needed here: the flights are recorded."""
+    from twin.pipeline.simulate import plan_surface
+    from twin.place.search import turned_strokes
+    from twin.place.setups import FreeSeats, search_setups
+    from twin.robot.cell import surface_seat
+    from twin.robot.robots import DEFAULT_ROBOT, get_robot
+
+    tmp, _ = strip
+    plan = read_plan(tmp / "p" / "plan.json")
+    robot = get_robot(DEFAULT_ROBOT, mount=plan.scanner.mount)
+    seat = surface_seat(plan_surface(plan))
+    flown = []
+
+    def fly(sub, pose):
+        flown.append((sub, pose))
+        return {"ok": True, "reachable_fraction": 1.0, "sample_reachable_fraction": 1.0,
+                "cycle_time_s": float(len(flown)), "collisions": [], "unreachable": []}
+
+    found = search_setups(plan, robot, seat, FreeSeats(robot, seat), fly=fly)
+    recorded = setups_from_file(json.loads(json.dumps(found.to_dict())), plan, "place.json")
+    assert len(flown) == len(recorded) == len(found.setups) >= 2
+    for (sub, pose), (part_pose, pieces, _) in zip(flown, recorded, strict=True):
+        again, _, turned = subplan(plan, pieces)
+        again = turned_strokes(again, turned)
+        assert np.array_equal(pose, part_pose)
+        assert [s.viewpoints for s in sub.path] == [s.viewpoints for s in again.path]
+        for a, b in zip(sub.viewpoints, again.viewpoints, strict=True):
+            assert np.array_equal(a.position, b.position)
+            assert np.array_equal(a.quaternion_wxyz, b.quaternion_wxyz)
 
 
 def test_set_ups_of_another_plan_are_refused(strip, default_plan_dir):

@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import InputError
 from ..robot import opw
 from ..robot.branch import DEFAULT_WRIST_MARGIN
-from ..robot.cell import TABLE_BORDER, Seat, format_pose
+from ..robot.cell import TABLE_BORDER, Seat, format_pose, parse_pose
 from ..robot.motion import polyline_knots, polyline_pose, pose_matrices
 
 if TYPE_CHECKING:
@@ -458,11 +458,17 @@ def fly_turns(plan: Plan, robot: RobotModel, seat: Seat, pose: np.ndarray,
         say(f", turned {azimuth:g} deg about axis 1" if azimuth else "")
         # The arm's reach and joint margins are the same turned about axis 1 (q1 alone
         # changes); only the cell's standing bodies tell the turned layouts apart.
-        T = _about_axis_1(azimuth) @ pose
+        T = recorded_pose(_about_axis_1(azimuth) @ pose)
         flown.append(Candidate(T, *figures, fly(turned_strokes(plan, turned), T), turned))
         if flown[-1].flown_ok:
             break
     return flown
+
+
+def recorded_pose(T: np.ndarray) -> np.ndarray:
+    """The seat pose (4, 4) as place.json and the printed --part-pose record it (format_pose's
+    digits): a flight's figures are those of the pose a later command reads back and flies."""
+    return parse_pose(format_pose(T))
 
 
 def turned_poses(poses: np.ndarray, stroke: np.ndarray, turned: Sequence[int]) -> np.ndarray:

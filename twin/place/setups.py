@@ -328,6 +328,18 @@ class Piece:
             out = [*out, (-1, min(self.end, float(knots[-1])))]
         return out
 
+    @staticmethod
+    def from_dict(item: dict[str, Any]) -> Piece:
+        """The piece a place.json entry (`to_dict`) records."""
+        return Piece(int(item["stroke"]), float(item["from_mm"]) * 1e-3,
+                     float(item["to_mm"]) * 1e-3, bool(item["turned"]))
+
+    def recorded(self, plan: Plan) -> Piece:
+        """The piece as place.json records it (to the micrometre), which is what a set-up read
+        back from it flies: the search flies that one, so that its figures are the flight's
+        (a stroke's first IK branch can hang on the last bit of a cut's position)."""
+        return Piece.from_dict(self.to_dict(plan))
+
     def to_dict(self, plan: Plan) -> dict[str, Any]:
         vps = [v for v, _ in self.vertices(plan) if v >= 0]
         side = self.side_name(plan)
@@ -637,7 +649,7 @@ def _attempt(plan: Plan, robot: RobotModel, seat: Seat, space: Space, grid: np.n
             mine = widened(fine, held, here.served[i], s)
             if not mine.any() or not here.served[i, alone].all():
                 continue
-            pieces = pieces_of(fine, mine, here.branches[i])
+            pieces = tuple(p.recorded(plan) for p in pieces_of(fine, mine, here.branches[i]))
             sub, _, turned = subplan(plan, pieces)
             figures = (float(here.served[i, mine].mean()), 1.0,
                        float(here.margin[i, mine].min()))
@@ -729,9 +741,7 @@ def setups_from_file(data: dict[str, Any], plan: Plan, source: str
     for k, item in enumerate(data["setups"]):
         try:
             pose = parse_pose(item["part_pose"])
-            pieces = tuple(Piece(int(p["stroke"]), float(p["from_mm"]) * 1e-3,
-                                 float(p["to_mm"]) * 1e-3, bool(p["turned"]))
-                           for p in item["strokes"])
+            pieces = tuple(Piece.from_dict(p) for p in item["strokes"])
         except (KeyError, TypeError, ValueError, IndexError, InputError) as exc:
             raise InputError(f"{source}: set-up {k + 1} is malformed ({exc})",
                              stage="place") from None
