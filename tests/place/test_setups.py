@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,6 +22,8 @@ from twin.place.setups import (
 from twin.planfile import read_plan
 
 from helpers import twin_main
+
+ROOT = Path(__file__).resolve().parents[2]
 
 # A cheap laser: the strip is 100 mm wide and the line far wider, so a sparse emulation still
 # covers it (the coverage radius raised to the profile spacing).
@@ -109,13 +112,7 @@ def test_the_search_flies_each_set_up_as_its_place_json_records_it(strip):
     robot = get_robot(DEFAULT_ROBOT, mount=plan.scanner.mount)
     seat = surface_seat(plan_surface(plan))
     flown = []
-
-    def fly(sub, pose):
-        flown.append((sub, pose))
-        return {"ok": True, "reachable_fraction": 1.0, "sample_reachable_fraction": 1.0,
-                "cycle_time_s": float(len(flown)), "collisions": [], "unreachable": []}
-
-    found = search_setups(plan, robot, seat, FreeSeats(robot, seat), fly=fly)
+    found = search_setups(plan, robot, seat, FreeSeats(robot, seat), fly=recording(flown))
     recorded = setups_from_file(json.loads(json.dumps(found.to_dict())), plan, "place.json")
     assert len(flown) == len(recorded) == len(found.setups) >= 2
     for (sub, pose), (part_pose, pieces, _) in zip(flown, recorded, strict=True):
@@ -126,6 +123,43 @@ def test_the_search_flies_each_set_up_as_its_place_json_records_it(strip):
         for a, b in zip(sub.viewpoints, again.viewpoints, strict=True):
             assert np.array_equal(a.position, b.position)
             assert np.array_equal(a.quaternion_wxyz, b.quaternion_wxyz)
+
+
+def recording(flown: list):
+    """A set-up search's `fly` that records each flight (plan, seat pose) and reports it clean,
+    without the twin: for what the search decides by IK alone."""
+    def fly(sub, pose):
+        flown.append((sub, pose))
+        return {"ok": True, "reachable_fraction": 1.0, "sample_reachable_fraction": 1.0,
+                "cycle_time_s": float(len(flown)), "collisions": [], "unreachable": []}
+    return fly
+
+
+def test_on_a_track_the_set_up_search_moves_the_base_under_each_pose(strip):
+    """On examples/cells/linear-track.toml one seat pose serves the 1.7 m strip that the arm
+    alone serves in two set-ups: the search scores each pose with the base moved under it (as
+    the flights and twin place without --setups do), and place.json names the track."""
+    from twin.pipeline.simulate import plan_surface
+    from twin.place.auto import fixed_spec
+    from twin.place.setups import FreeSeats, search_setups
+    from twin.robot.cell import place_seat, surface_seat
+    from twin.robot.cell_file import read_cell
+    from twin.robot.robots import get_robot
+
+    tmp, placed = strip
+    plan = read_plan(tmp / "p" / "plan.json")
+    spec = read_cell(ROOT / "examples" / "cells" / "linear-track.toml")
+    robot = get_robot(spec.robot, mount=plan.scanner.mount)
+    seat = surface_seat(plan_surface(plan))
+    track = place_seat(robot, seat, np.eye(4), fixed_spec(spec)).track
+    flown = []
+    found = search_setups(plan, robot, seat, FreeSeats(robot, seat), fly=recording(flown),
+                          track=track)
+    assert json.loads(placed.stdout)["n_setups"] == 2  # without the track
+    assert len(found.setups) == 1 and found.served and not found.unserved
+    assert found.to_dict()["track"]["name"] == "track"
+    # Not turned about axis 1 (the track does not turn with the layout): one flight.
+    assert len(flown) == 1
 
 
 def test_set_ups_of_another_plan_are_refused(strip, default_plan_dir):

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_setups(args: argparse.Namespace, plan, surface, out, margin_mm: float) -> int:
     from ..pipeline.turns import turn_problems, turns_line
-    from ..place.auto import AUTO, parse_setups, place_setups, placement_turns, write_setups
+    from ..place.auto import AUTO, parse_setups, place_setups, write_setups
     from ..place.setups import summary
     from ..progress import progress
 
@@ -86,9 +86,8 @@ def _run_setups(args: argparse.Namespace, plan, surface, out, margin_mm: float) 
                                  count=count, turn=not args.fixed_attitude, spec=args.cell,
                                  progress=bar)
     out.mkdir(parents=True, exist_ok=True)
-    turns = placement_turns(placement, plan, surface, robot_of(args), args.cell,
-                            margin_mm * 1e-3)
-    write_setups(placement, robot_of(args), out, turns)
+    turns = None if placement.turns is None else list(placement.turns)
+    write_setups(placement, robot_of(args), out)
     args.output.text(summary(placement))
     colliding = turn_problems(turns or [])
     if turns is not None:

@@ -154,7 +154,23 @@ def _merged(plan: Plan, runs: list[dict[str, Any]], unserved: Sequence[Piece]
         **tagged,
         "unplanned_transits": [{"setup": r["setup"], "segment": s} for r in runs
                                for s in r["unplanned_transits"]],
+        **({"track": _track(runs)} if "track" in runs[0] else {}),
     }
+
+
+def _track(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """A linear track over the set-ups: the axis, its range and largest ratios over them all,
+    and each set-up's own `track` (per stroke, per viewpoint) under `setups`."""
+    tracks = [r["track"] for r in runs]
+    ranges = np.array([t["range_mm"] for t in tracks])
+    ratios = ("max_speed_ratio", "max_acceleration_ratio", "max_jerk_ratio")
+    return {**{key: value for key, value in tracks[0].items()
+               if key not in ("range_mm", *ratios, "strokes", "viewpoint_mm")},
+            "range_mm": [float(ranges[:, 0].min()), float(ranges[:, 1].max())],
+            **{key: max(t[key] for t in tracks) for key in ratios},
+            "setups": [{"setup": r["setup"], **{key: r["track"][key] for key in
+                                                ("range_mm", "strokes", "viewpoint_mm")}}
+                       for r in runs]}
 
 
 SETUP_KEYS = ("part_pose", "ok", "n_viewpoints", "reachable_fraction", "cycle_time_s",
@@ -232,6 +248,13 @@ def summary(report: dict[str, Any]) -> str:
                      + (f", coverage {100 * s['coverage_fraction']:.2f} %"
                         if "coverage_fraction" in s else "")
                      + f" ({s['folder']}/)")
+    if "track" in report:
+        t = report["track"]
+        lines.append(f"track {t['name']}: follows the laser in every set-up, from "
+                     f"{t['range_mm'][0]:g} to {t['range_mm'][1]:g} mm over them (travel "
+                     f"{t['travel_mm'][0]:g}..{t['travel_mm'][1]:g}); max speed "
+                     f"{t['max_speed_ratio']:.0%}, acceleration "
+                     f"{t['max_acceleration_ratio']:.0%} of its limits")
     if "coverage_fraction" in report:
         o = report["overlap"]
         lines.append(f"union of the set-ups: {report['points_captured']} points, coverage "

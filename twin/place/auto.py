@@ -103,11 +103,19 @@ def place_setups(plan: Plan, surface: Surface, robot_name: str, *, margin: float
                  count: int | None, turn: bool = True, spec: CellSpec | None = None,
                  progress: Progress | None = None) -> SetupPlacement:
     """The set-ups serving `plan` (twin.place.setups): the fewest (`count` None) or exactly
-    `count`, each flown in the twin with clearance `margin` (m) among a cell file's bodies."""
+    `count`, each flown in the twin with clearance `margin` (m) among a cell file's bodies (a
+    linear track's base moved under each pose; a turntable's angles whose turns collide
+    avoided, the turns of those found in `turns`)."""
     robot, seat, fly = _flier(plan, surface, robot_name, margin, spec)
+
+    def turns(placement: SetupPlacement) -> list:
+        return placement_turns(placement, robot, surface, spec, margin)
+
     return search_setups(plan, robot, seat, setup_space(robot, seat, spec), fly=fly,
                          count=count, turn=turn, azimuths=_azimuths(spec),
-                         progress=progress.step if progress is not None else None)
+                         progress=progress.step if progress is not None else None,
+                         track=place_seat(robot, seat, np.eye(4), fixed_spec(spec)).track,
+                         turns=turns if has_turntable(spec) else None)
 
 
 def setup_space(robot: RobotModel, seat: Seat, spec: CellSpec | None) -> Space:
@@ -216,28 +224,22 @@ def parse_setups(text: str, *, file: bool = False) -> int | Path | None:
                      stage="cli")
 
 
-def write_setups(placement: SetupPlacement, robot_name: str, out: Path,
-                 turns: list | None = None) -> Path:
-    """DIR/place.json of a set-up search (with a turntable's checked `turns` where given)."""
-    return atomic_write_json(out / "place.json", {**placement.to_dict(), "robot": robot_name,
-                                                  **({"turntable_turns": turns}
-                                                     if turns is not None else {})})
+def write_setups(placement: SetupPlacement, robot_name: str, out: Path) -> Path:
+    """DIR/place.json of a set-up search (a turntable's checked turns included)."""
+    return atomic_write_json(out / "place.json", {**placement.to_dict(), "robot": robot_name})
 
 
-def placement_turns(placement: SetupPlacement, plan: Plan, surface: Surface, robot_name: str,
-                    spec: CellSpec | None, margin: float) -> list | None:
-    """The turntable's turns between the set-ups found, checked for collisions with the robot
-    at its home joints (twin.pipeline.turns); None without a turntable or set-ups."""
-    if not has_turntable(spec) or not placement.setups:
-        return None
+def placement_turns(placement: SetupPlacement, robot: RobotModel, surface: Surface,
+                    spec: CellSpec, margin: float) -> list:
+    """The turntable's turns between the set-ups of `placement`, checked for collisions with
+    the robot at its home joints (on a track, at the track's home; twin.pipeline.turns)."""
     from ..pipeline.turns import check_turns
-    from ..robot.robots import get_robot
 
-    robot = get_robot(robot_name, mount=plan.scanner.mount)
     first = placement.setups[0]
     angles = [placement.space.describe(s.row)["turntable_deg"] for s in placement.setups]
     cell = place_seat(robot, surface_seat(surface), first.pose, fixed_spec(spec))
-    return check_turns(surface, cell, angles[0], angles, spec, margin)
+    home = None if cell.track is None else np.r_[cell.robot.home, cell.track.spec.home]
+    return check_turns(surface, cell, angles[0], angles, spec, margin, home)
 
 
 def _default_pose(robot, sweep_deg: float) -> np.ndarray | None:

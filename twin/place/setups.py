@@ -50,7 +50,7 @@ from .search import (
 )
 
 if TYPE_CHECKING:
-    from ..robot.axes import AxisSpec
+    from ..robot.axes import AxisSpec, Track
     from ..robot.cell import Seat
     from ..robot.robots import RobotModel
 
@@ -164,13 +164,14 @@ class Reach:
 
 
 def reach_units(robot: RobotModel, seat: Seat, candidates: np.ndarray, units: Units, *,
-                turn: bool = True) -> Reach:
-    """The reach of seat poses `candidates` (c, 4, 4) over `units`."""
+                turn: bool = True, track: Track | None = None) -> Reach:
+    """The reach of seat poses `candidates` (c, 4, 4) over `units` (with a linear track's base
+    moved under each pose, twin.place.search.solve)."""
     c, u = len(candidates), len(units)
     served = np.zeros((c, u), dtype=bool)
     margin = np.full((c, u), -np.inf)
     branches = np.zeros((c, u), dtype=np.int64)
-    for a, ok, m in solve(robot, seat, candidates, units.poses, turn=turn):
+    for a, ok, m in solve(robot, seat, candidates, units.poses, turn=turn, track=track):
         b = slice(a, a + len(ok))
         whole = np.logical_and.reduceat(ok, units.starts, axis=1)  # (b, u, B)
         least = np.where(whole, np.minimum.reduceat(m, units.starts, axis=1), -np.inf)
@@ -546,6 +547,8 @@ class SetupPlacement:
     plan: Plan
     space: Space
     why_not: list[str]
+    track: Track | None = None
+    turns: tuple[dict[str, Any], ...] | None = None  # a turntable's, checked (twin.pipeline.turns)
 
     @property
     def served(self) -> bool:
@@ -558,7 +561,9 @@ class SetupPlacement:
                 "setups": [s.to_dict(self.plan, self.space) for s in self.setups],
                 "unserved": [p.to_dict(self.plan) for p in self.unserved],
                 "plan": plan_identity(self.plan),
-                "candidates_evaluated": self.evaluated, "why_not": self.why_not}
+                "candidates_evaluated": self.evaluated, "why_not": self.why_not,
+                **({"track": self.track.to_dict()} if self.track is not None else {}),
+                **({"turntable_turns": list(self.turns)} if self.turns is not None else {})}
 
 
 def plan_identity(plan: Plan) -> dict[str, Any]:
@@ -571,11 +576,20 @@ def search_setups(plan: Plan, robot: RobotModel, seat: Seat, space: Space, *,
                   fly: Callable[[Plan, np.ndarray], dict[str, Any]],
                   count: int | None = None, turn: bool = True,
                   azimuths: Sequence[float] = (0.0,), finalists: int = FINALISTS,
-                  progress: Callable[[str], None] | None = None) -> SetupPlacement:
+                  progress: Callable[[str], None] | None = None,
+                  track: Track | None = None,
+                  turns: Callable[[SetupPlacement], list[dict[str, Any]]] | None = None
+                  ) -> SetupPlacement:
     """The fewest set-ups (count None) or exactly `count` serving `plan` (module docstring).
 
     fly : (a set-up's plan as flown, seat pose (4, 4)) -> the twin's report of it flown there.
     finalists : seat poses flown per set-up at most, until one flies cleanly.
+    track : a linear track under the robot: every pose is scored with the base moved under it
+        (as twin.place.search.search does), and no set-up is turned about axis 1.
+    turns : a turntable's turns between the set-ups found, checked for collisions
+        (twin.place.auto.placement_turns): a set-up whose turn collides (the turn to it, or
+        the last one back home from it) is covered again without its angle, as a set-up that
+        does not fly cleanly is.
     """
     if not plan.scan_segments:
         raise InputError("the plan has no scan strokes to place", stage="place")
@@ -584,7 +598,13 @@ def search_setups(plan: Plan, robot: RobotModel, seat: Seat, space: Space, *,
     grid = space.grid()
     say(f"set-ups: {len(fine)} stretches of {len(plan.scan_segments)} strokes over "
         f"{len(grid)} seat poses")
-    reach = reach_units(robot, seat, space.poses(grid), coarse, turn=turn)
+
+    def reach_of(candidates: np.ndarray, units: Units) -> Reach:
+        return reach_units(robot, seat, candidates, units, turn=turn, track=track)
+
+    if track is not None:
+        space, azimuths = replace(space, centre=False), ()
+    reach = reach_of(space.poses(grid), coarse)
     evaluated = len(grid)
     banned = np.zeros(len(grid), dtype=bool)
     best: SetupPlacement | None = None
@@ -593,46 +613,58 @@ def search_setups(plan: Plan, robot: RobotModel, seat: Seat, space: Space, *,
         # (and their grid neighbours): the twin knows the transits and the bodies, IK does not.
         masked = Reach(reach.served & ~banned[:, None], reach.margin, reach.branches)
         placement, failed, n = _attempt(plan, robot, seat, space, grid, masked, coarse, fine,
-                                        fly, count, turn, azimuths, finalists, say)
+                                        fly, count, reach_of, azimuths, finalists, say)
         evaluated += n
-        placement = replace(placement, evaluated=evaluated)
+        if turns is not None and placement.setups:
+            placement = replace(placement, turns=tuple(turns(placement)))
+            failed += [s.row for s in colliding_turns(placement)]
         if best is None or _badness(placement) < _badness(best):
             best = placement
-        if not failed or best.served:
+        if not failed or _badness(best)[0] == 0:
             break
-        for c in failed:
-            banned |= np.abs((grid - grid[c]) / space.steps).max(axis=1) <= 1.0
-    return replace(best, why_not=setup_why_not(best))
+        for row in failed:
+            banned |= np.abs((grid - row) / space.steps).max(axis=1) <= 1.0
+    # every cover's poses were searched, whichever is kept
+    return replace(best, why_not=setup_why_not(best), track=track, evaluated=evaluated)
+
+
+def colliding_turns(placement: SetupPlacement) -> list[Setup]:
+    """The set-ups a colliding turn of the turntable leads to (the last turn, back home, leads
+    from the last set-up)."""
+    setups = placement.setups
+    return [setups[min(t["turn"], len(setups) - 1)] for t in placement.turns or ()
+            if not t["clear"]]
 
 
 def _badness(placement: SetupPlacement) -> tuple[int, int]:
-    """Set-ups not flown cleanly plus stretches unserved, then the set-ups."""
-    bad = sum(not s.flown.flown_ok for s in placement.setups) + len(placement.unserved)
+    """Set-ups not flown cleanly, stretches unserved and colliding turns, then the set-ups."""
+    bad = (sum(not s.flown.flown_ok for s in placement.setups) + len(placement.unserved)
+           + sum(not t["clear"] for t in placement.turns or ()))
     return bad, len(placement.setups)
 
 
 def _attempt(plan: Plan, robot: RobotModel, seat: Seat, space: Space, grid: np.ndarray,
              reach: Reach, coarse: Units, fine: Units,
-             fly: Callable[[Plan, np.ndarray], dict[str, Any]], count: int | None, turn: bool,
-             azimuths: Sequence[float], finalists: int, say: Callable[[str], None]
-             ) -> tuple[SetupPlacement, list[int], int]:
-    """One cover, refined and flown: the placement, the grid poses whose set-ups did not fly
+             fly: Callable[[Plan, np.ndarray], dict[str, Any]], count: int | None,
+             reach_of: Callable[[np.ndarray, Units], Reach], azimuths: Sequence[float],
+             finalists: int, say: Callable[[str], None]
+             ) -> tuple[SetupPlacement, list[np.ndarray], int]:
+    """One cover, refined and flown: the placement, the grid rows whose set-ups did not fly
     cleanly, and the poses evaluated."""
     chosen, held = cover(reach, coarse.length, coarse.stroke, count)
     evaluated = 0
     rows = []
     for s, c in enumerate(chosen):
         say(f"set-ups: refining set-up {s + 1} of {len(chosen)}")
-        row, n = _refine(robot, seat, space, grid[c], fine.subset(np.flatnonzero(held == s)),
-                         turn)
+        row, n = _refine(space, grid[c], fine.subset(np.flatnonzero(held == s)), reach_of)
         rows.append(row)
         evaluated += n
     rows_a = np.array(rows).reshape(-1, grid.shape[1])
-    final = reach_units(robot, seat, space.poses(rows_a), fine, turn=turn)
+    final = reach_of(space.poses(rows_a), fine)
     # Checked at the fine spacing, each unit held again (the refined poses' margins differ).
     held = holders(final.served, final.margin, fine.stroke)
     setups: list[Setup] = []
-    failed: list[int] = []
+    failed: list[np.ndarray] = []
     for s in range(len(rows)):
         # The refined pose first, then other poses of the grid that serve the set-up's units,
         # the largest joint margin first, until one flies cleanly.
@@ -643,8 +675,7 @@ def _attempt(plan: Plan, robot: RobotModel, seat: Seat, space: Space, grid: np.n
                               if np.abs((grid[c] - rows_a[s]) / space.steps).max() > 1)]
         flights: list[Setup] = []
         for n, row in enumerate(tries[:finalists]):
-            here = final if n == 0 else reach_units(robot, seat, space.poses(row[None]), fine,
-                                                    turn=turn)
+            here = final if n == 0 else reach_of(space.poses(row[None]), fine)
             i = s if n == 0 else 0
             mine = widened(fine, held, here.served[i], s)
             if not mine.any() or not here.served[i, alone].all():
@@ -664,16 +695,16 @@ def _attempt(plan: Plan, robot: RobotModel, seat: Seat, space: Space, grid: np.n
         if flights:  # the clean one, else the refined pose's
             setups.append(flights[-1] if flights[-1].flown.flown_ok else flights[0])
             if not setups[-1].flown.flown_ok:
-                failed.append(chosen[s])
+                failed.append(grid[chosen[s]])
     unserved = pieces_of(fine, held < 0, np.full(len(fine), (1 << 2 * opw.N_BRANCHES) - 1))
-    if not space.centre:  # a turntable: turned through its angles in order, the least turning
+    if isinstance(space, TurntableAngles):  # its angles in order: the least turning
         setups.sort(key=lambda setup: tuple(setup.row))
     return (SetupPlacement(tuple(setups), unserved, count, evaluated, plan, space, []), failed,
             evaluated)
 
 
-def _refine(robot: RobotModel, seat: Seat, space: Space, start: np.ndarray, units: Units,
-            turn: bool) -> tuple[np.ndarray, int]:
+def _refine(space: Space, start: np.ndarray, units: Units,
+            reach_of: Callable[[np.ndarray, Units], Reach]) -> tuple[np.ndarray, int]:
     """The grid row near `start` that serves the most of `units` (then with the largest joint
     margin), halving the steps REFINE_PASSES times; and the poses evaluated."""
     best, steps, evaluated = np.asarray(start, dtype=float), space.steps.copy(), 0
@@ -682,7 +713,7 @@ def _refine(robot: RobotModel, seat: Seat, space: Space, start: np.ndarray, unit
     for _ in range(REFINE_PASSES):
         steps = steps / 2
         local = np.unique(np.vstack([best[None], space.around(best[None], steps)]), axis=0)
-        r = reach_units(robot, seat, space.poses(local), units, turn=turn)
+        r = reach_of(space.poses(local), units)
         gain = r.served @ units.length
         least = np.where(r.served, r.margin, np.inf).min(axis=1)
         best = local[int(np.lexsort((-least, -np.round(gain, 9)))[0])]
@@ -708,7 +739,9 @@ def summary(placement: SetupPlacement) -> str:
     """What `twin place --setups` prints: a line per set-up, then what fails."""
     n = len(placement.setups)
     head = (f"set-ups: {n} ({'the fewest found' if placement.asked is None else 'asked'}; "
-            f"{placement.evaluated} seat poses searched)")
+            f"{placement.evaluated} seat poses searched"
+            + (f", the robot on track {placement.track.spec.name}" if placement.track else "")
+            + ")")
     lines = [head]
     for k, s in enumerate(placement.setups):
         r = s.flown.report or {}
