@@ -255,9 +255,8 @@ class KrlExporter(Exporter):
         flights = program_flights(_Flight, runs, turntable, self.name, "S{}_", BASE + "{}")
         for run in runs:
             self._check_flown(run.cell, run.report, f"set-up {run.number}: ")
-            self._check_mount(plan, run.cell)
+            mount = self._check_mount(plan, run.cell)  # each the plan's
         first = flights[0]
-        mount = self._check_mount(plan, first.cell)
         n = len(flights)
         viewpoints = count_viewpoints(flights)
         header = [self._head(plan, viewpoints, first.cell),

@@ -256,14 +256,15 @@ class RapidExporter(Exporter):
         """The whole module as text, for the trajectory the simulation flew."""
         flight = _Flight(plan, cell, trajectory)
         order = sorted({v for seg in plan.path for v in seg.viewpoints})
+        speeds = _speeds([flight])
         lines = [*self._head(plan, len(order)),
                  f"  ! Robot {cell.robot.name}; part frame at {format_pose(cell.base_T_part)} "
                  "(x,y,z mm, roll,pitch,yaw deg extrinsic XYZ) in the robot base frame.",
                  *self._units(cell, trajectory.settings),
-                 *self._tool_speeds(plan, [flight]),
+                 *self._tool_speeds(plan, [flight], speeds),
                  *self._data(flight),
                  "", f"  PROC {self.procedure}()", "    ConfJ \\On;", "    ConfL \\On;",
-                 *self._routine(flight, "vTransit", _speeds([flight])), "  ENDPROC",
+                 *self._routine(flight, "vTransit", speeds), "  ENDPROC",
                  "ENDMODULE", ""]
         return "\n".join(lines)
 
@@ -295,7 +296,8 @@ class RapidExporter(Exporter):
         else:
             lines.append("  ! The part is re-fixtured by hand between set-ups: main stops "
                          "(TPWrite, Stop) with the seat pose to use; Start goes on.")
-        lines += self._tool_speeds(plan, flights)
+        speeds = _speeds(flights)
+        lines += self._tool_speeds(plan, flights, speeds)
         if turntable is not None:
             transit = _num(first.trajectory.settings.transit_speed * MM, 3)
             lines.append(f"  CONST speeddata vTurn := [{transit}, 500, 5000, "
@@ -331,7 +333,7 @@ class RapidExporter(Exporter):
             lines += ["", f"  PROC Setup{run.number}()",
                       f"    ! part's seat at {run.part_pose} in the robot base frame",
                       *self._routine(f, "vTransit" if turntable is None else "vTurn",
-                                     _speeds(flights)),
+                                     speeds),
                       "  ENDPROC"]
         lines += ["ENDMODULE", ""]
         return "\n".join(lines)
@@ -350,18 +352,19 @@ class RapidExporter(Exporter):
                 f"  ! Timed in the twin as programmed: strokes {settings.scan_zone}, transits "
                 f"{_num(settings.transit_speed * MM, 3)} mm/s, stop points at stroke ends."]
 
-    def _tool_speeds(self, plan: Plan, flights: list[_Flight]) -> list[str]:
-        """The tooldata (the single run's work object too) and the speeddata."""
+    def _tool_speeds(self, plan: Plan, flights: list[_Flight], speeds: list[float]
+                     ) -> list[str]:
+        """The tooldata (the single run's work object too) and the speeddata of the stroke
+        `speeds` (_speeds)."""
         first = flights[0]
-        tool = self._tooldata(first.cell, plan.scanner.mount)
-        if any(self._tooldata(f.cell, plan.scanner.mount) != tool for f in flights):
+        tools = {self._tooldata(f.cell, plan.scanner.mount) for f in flights}
+        if len(tools) > 1:
             raise PlanningError("the set-ups were flown with different scanner mounts",
                                 stage="export", component=self.name)
-        lines = [f"  PERS tooldata {TOOL} := {tool};"]
+        lines = [f"  PERS tooldata {TOOL} := {tools.pop()};"]
         if first.frame == WOBJ:
             lines.append(f"  PERS wobjdata {WOBJ} := [FALSE, TRUE, \"\", "
                          f"{_pose(first.cell.base_T_part)}, [[0, 0, 0], [1, 0, 0, 0]]];")
-        speeds = _speeds(flights)
         lines += [f"  CONST speeddata {_speed_name(speeds, s)} := [{_num(s * MM, 3)}, 500, "
                   "5000, 1000];" for s in speeds]
         lines.append(f"  CONST speeddata vTransit := "

@@ -219,4 +219,5 @@ def test_faces_all_on_a_closed_part_is_split_into_its_sides(solid_stl, tmp_path)
     tray.remove_unreferenced_vertices()
     path = tmp_path / "tray.stl"
     tray.export(path)
-    assert not load_part(str(path), faces="all").closed
+    tray_part = load_part(str(path), faces="all")
+    assert type(tray_part) is MeshSurface and not tray_part.closed

@@ -84,8 +84,8 @@ def _export_setups(args: argparse.Namespace, exporter, plan, surface, out) -> in
     simulate --setups does, each flown with the program's motion, one program written."""
     from ..errors import InputError, PlanningError
     from ..pipeline.setup_programs import fly_for_program, setup_problems
-    from ..pipeline.simulate import DEFAULT_MARGIN
     from ..pipeline.turns import setup_turns, turn_problems
+    from ..place.auto import cell_margin_mm
     from .simulate import setup_flights
 
     if not getattr(exporter, "writes_setups", False):
@@ -99,8 +99,7 @@ def _export_setups(args: argparse.Namespace, exporter, plan, surface, out) -> in
 
         check_robot(get_robot(robot_of(args), mount=plan.scanner.mount))
     spec = args.cell
-    margin = (spec.margin_mm * 1e-3 if spec is not None and spec.margin_mm is not None
-              else DEFAULT_MARGIN)
+    margin = cell_margin_mm(spec) * 1e-3
     settings = exporter.motion_settings()
     check_trajectory_size(plan, settings.dt, "re-plan with faster strokes (--set path.speed=...)")
     flights, unserved = setup_flights(args, plan, surface, margin, None, print)

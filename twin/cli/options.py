@@ -150,10 +150,11 @@ def robot_of(args: argparse.Namespace) -> str:
 
 def margin_mm_of(args: argparse.Namespace) -> float:
     """--margin-mm, else the --cell file's, else 5 mm; checked."""
-    cell = getattr(args, "cell", None)
+    from ..place.auto import cell_margin_mm
+
     value = args.margin_mm
     if value is None:
-        value = cell.margin_mm if cell is not None and cell.margin_mm is not None else 5.0
+        value = cell_margin_mm(getattr(args, "cell", None))
     check_margin_mm(value)
     return value
 

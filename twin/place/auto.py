@@ -304,7 +304,6 @@ def placed_from_option(robot_name: str | None, part_pose: str | None, plan: Plan
     frame, None for the default, or "auto": searched, with place.json and reach_map.png written
     into `out`, and with `verbose` the summary printed) and `--cell` (`spec`: its robot, part
     pose, obstacles, tracker and margin, where the command's options do not say)."""
-    from ..pipeline.simulate import DEFAULT_MARGIN
     from ..robot.robots import DEFAULT_ROBOT
 
     if spec is not None:
@@ -313,8 +312,6 @@ def placed_from_option(robot_name: str | None, part_pose: str | None, plan: Plan
             raise InputError(f"cell file {spec.source} has a turntable: twin place, twin "
                              "simulate and twin export fly it in set-ups", stage="cell")
         robot_name = robot_name or spec.robot
-        if margin is None and spec.margin_mm is not None:
-            margin = spec.margin_mm * 1e-3
         if part_pose is None and spec.part_pose is not None:
             part_pose = (AUTO if spec.part_pose.strip().lower() == AUTO
                          else spec.in_base(parse_pose(spec.part_pose)))
@@ -325,7 +322,8 @@ def placed_from_option(robot_name: str | None, part_pose: str | None, plan: Plan
 
     with progress() as bar:
         placement, placed = place_plan(plan, surface, robot_name,
-                                       margin=DEFAULT_MARGIN if margin is None else margin,
+                                       margin=cell_margin_mm(spec) * 1e-3 if margin is None
+                                       else margin,
                                        spec=spec, progress=bar)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -333,6 +331,15 @@ def placed_from_option(robot_name: str | None, part_pose: str | None, plan: Plan
     if verbose:
         print(summary(placement))
     return placed
+
+
+def cell_margin_mm(spec: CellSpec | None) -> float:
+    """The clearance every pair of bodies keeps, mm, where a command's --margin-mm does not
+    say: the cell file's [check] margin_mm, else the twin's default (5 mm)."""
+    from ..pipeline.simulate import DEFAULT_MARGIN
+
+    return spec.margin_mm if spec is not None and spec.margin_mm is not None \
+        else DEFAULT_MARGIN * 1e3
 
 
 def check_scanner(spec: CellSpec, plan: Plan) -> None:
