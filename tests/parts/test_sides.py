@@ -131,10 +131,20 @@ def test_a_fixed_sweep_is_refused_for_a_sided_part(parts):
         plan_part(parts["box"], faces="all", sweep="x", methods=CHEAP, params=BUDGET)
 
 
+def test_a_closed_part_is_split_about_the_scanning_side_it_is_given_or_refused(parts):
+    """load_part's `up` (the plan's scanning side, twin simulate passes it) reaches a closed
+    part's sides: +Z is what they are split about; another is refused, not dropped (a part
+    levelled for its plan would otherwise be scanned on other sides than planned)."""
+    part = load_part(parts["box"], faces="all", up=np.array([0.0, 0.0, 1.0]))
+    assert isinstance(part, SidedSurface) and part.split.sides[0].name == "top"
+    with pytest.raises(InputError, match=r"split about \+Z"):
+        load_part(parts["box"], faces="all", up=np.array([1.0, 0.0, 0.0]))
+
+
 def test_coverage_counts_each_side_and_splits_no_slivers(parts, cylinder_plan):
     """The coverage split of a cylinder's sliver faces (64 wall faces 150 x 9 mm) keeps their
     area without 1 x 0.06 mm triangles; a cloud on one side covers that side alone."""
-    from twin.evaluate.coverage import scanned_surface
+    from twin.evaluate.coverage import covered_by, scanned_surface
     from twin.evaluate.sides import sides_of_coverage, split_sides_of
     from twin.laser.integrate import coverage_faces
 
@@ -151,8 +161,20 @@ def test_coverage_counts_each_side_and_splits_no_slivers(parts, cylinder_plan):
     for k, side in enumerate(part.split.sides):
         mine = scanned.centroids[label == k]
         assert np.all(part.normals_at(mine[::97]) @ side.direction > 0.3)
-    report = sides_of_coverage(cylinder_plan, part, scanned, label == 1)
-    assert [s["coverage_fraction"] for s in report["sides"]] == [0, 1, 0, 0, 0]
+    # A cloud on side 1's own faces (every 1 mm of them), found covered as any cloud is.
+    cloud = []
+    for a, b, c in np.asarray(part.to_mesh().triangles)[part.split.sides[1].faces]:
+        n = int(np.ceil(max(np.linalg.norm(a - b), np.linalg.norm(b - c),
+                            np.linalg.norm(c - a)) / 1e-3))
+        i, j = np.array([(i, j) for i in range(n + 1) for j in range(n + 1 - i)]).T / n
+        cloud.append(i[:, None] * a + j[:, None] * b + (1 - i - j)[:, None] * c)
+    covered = covered_by(scanned, np.concatenate(cloud))
+    fractions = [s["coverage_fraction"] for s in
+                 sides_of_coverage(cylinder_plan, part, scanned, covered)["sides"]]
+    # Side 1 whole; the others only along their borders with it (within the 2 mm radius).
+    assert fractions[1] == 1.0
+    assert all(f < 0.05 for k, f in enumerate(fractions) if k != 1)
+    report = sides_of_coverage(cylinder_plan, part, scanned, covered)
     assert report["unscanned"][0]["what"] == "seat"
 
 

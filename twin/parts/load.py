@@ -103,17 +103,17 @@ def load_part(spec: str | None = None, unit: str = "mm", faces: str = "up",
                          f"({', '.join(builtin_names())}) or a "
                          f"{'/'.join(MESH_SUFFIXES + CAD_SUFFIXES)} file",
                          stage="part")
-    from .mesh import MeshSurface
+    from .mesh import MeshSurface, read_mesh
 
-    surface = MeshSurface.from_file(path, unit=unit, faces=faces, up=up)
+    mesh = read_mesh(path, unit)
+    kind = MeshSurface
     # Every section of a closed body is a loop, which the samplers do not take: its sides are
     # planned one by one, each an open surface in its own frame (twin.parts.sides).
-    if faces == "all" and surface.closed:
+    if faces == "all" and mesh.is_watertight:
         from .sides import SidedSurface
 
-        return SidedSurface(surface.to_mesh(), name=surface.name, source=surface.source,
-                            unit=unit, faces=faces)
-    return surface
+        kind = SidedSurface
+    return kind(mesh, name=path.stem, source=str(path), unit=unit, faces=faces, up=up)
 
 
 def part_info(surface: Surface) -> PartInfo:

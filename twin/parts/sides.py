@@ -27,12 +27,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ..errors import PlanningError
+from ..errors import InputError, PlanningError
 from .mesh import MeshSurface
 
 SIDE_CONE_DEG = 45.0
@@ -79,6 +80,7 @@ class SideSplit:
     unscanned: tuple[Unscanned, ...]
     total_area: float
     outward: np.ndarray  # (m, 3) the faces' outward unit normals
+    inward: bool  # the mesh is wound facing in (its volume negative): each face turned
 
     @property
     def scanned(self) -> np.ndarray:
@@ -89,19 +91,11 @@ class SideSplit:
         return keep
 
 
-def outward_normals(mesh) -> np.ndarray:
-    """(m, 3) a closed mesh's face normals turned outward (a consistent winding may face in:
-    twin.parts.mesh.repair_winding keeps the file's)."""
-    return mesh.face_normals * (1.0 if mesh.volume >= 0 else -1.0)
-
-
-def face_directions(mesh, normals: np.ndarray) -> np.ndarray:
-    """(m,) int per face: UP, DOWN or its wall sector 0..SECTORS-1 (module docstring)."""
-    from ..pipeline.sweep import long_axis_deg
-
+def face_directions(normals: np.ndarray, first_deg: float) -> np.ndarray:
+    """(m,) int per face of outward `normals` (m, 3): UP, DOWN or its wall sector
+    0..SECTORS-1, the first centred on `first_deg` (module docstring)."""
     cone = math.cos(math.radians(SIDE_CONE_DEG))
-    first = math.radians(long_axis_deg(mesh.vertices))
-    azimuth = np.arctan2(normals[:, 1], normals[:, 0]) - first
+    azimuth = np.arctan2(normals[:, 1], normals[:, 0]) - math.radians(first_deg)
     sector = np.rint(azimuth / (2 * math.pi / SECTORS)).astype(int) % SECTORS
     return np.where(normals[:, 2] > cone, UP, np.where(normals[:, 2] < -cone, DOWN, sector))
 
@@ -137,14 +131,16 @@ def split_sides(mesh) -> SideSplit:
     """The sides of closed trimesh `mesh` and its unscanned faces (module docstring)."""
     from ..pipeline.sweep import long_axis_deg
 
-    normals = outward_normals(mesh)
-    direction = face_directions(mesh, normals)
+    # A consistent winding may face in (twin.parts.mesh.repair_winding keeps the file's).
+    inward = bool(mesh.volume < 0)
+    normals = mesh.face_normals * (-1.0 if inward else 1.0)
+    first_deg = long_axis_deg(mesh.vertices)
+    direction = face_directions(normals, first_deg)
     piece = _pieces(mesh, direction)
     areas = np.asarray(mesh.area_faces)
     tri_z = np.asarray(mesh.vertices)[mesh.faces][:, :, 2]
     bottom = float(tri_z.min())
     level = bottom + SEAT_LEVEL * float(np.max(mesh.extents))
-    first_deg = long_axis_deg(mesh.vertices)
     sides: list[Side] = []
     unscanned: dict[str, list[np.ndarray]] = {"seat": [], "underside": []}
     # Up first, then the walls by sector, each direction's pieces largest first.
@@ -175,7 +171,7 @@ def split_sides(mesh) -> SideSplit:
                      tuple(Unscanned(what, np.sort(np.concatenate(f)),
                                      float(areas[np.concatenate(f)].sum()))
                            for what, f in unscanned.items() if f),
-                     float(areas.sum()), normals)
+                     float(areas.sum()), normals, inward)
 
 
 class SidedSurface(MeshSurface):
@@ -184,9 +180,14 @@ class SidedSurface(MeshSurface):
 
     def _scanned_faces(self, mesh, faces: str, up: np.ndarray | None
                        ) -> tuple[np.ndarray, np.ndarray]:
+        # The sides are told apart by the table's +Z (the seat is the part's bottom): a plan
+        # made levelled would scan another side as its top.
+        if up is not None and not np.allclose(up, [0.0, 0.0, 1.0], rtol=0, atol=1e-9):
+            raise InputError(f"{Path(self.source).name}: a closed part's sides are split about "
+                             f"+Z, not the scanning side {np.round(up, 6).tolist()}; turn the "
+                             "part in its file so that it lies on its seat", stage="part")
         self.split = split_sides(mesh)
-        inward = mesh.volume < 0
-        return self.split.scanned, np.full(len(mesh.faces), inward)
+        return self.split.scanned, np.full(len(mesh.faces), self.split.inward)
 
     def side_surface(self, side: Side) -> MeshSurface:
         """`side` alone as an open mesh part in its own frame (p_side = R^T p_part)."""
@@ -194,7 +195,7 @@ class SidedSurface(MeshSurface):
 
         whole = self._whole
         faces = np.asarray(whole.faces)[side.faces]
-        if whole.volume < 0:
+        if self.split.inward:
             faces = faces[:, ::-1]
         used, renumber = np.unique(faces, return_inverse=True)
         mesh = trimesh.Trimesh(np.asarray(whole.vertices)[used] @ side.R,
