@@ -698,8 +698,9 @@ class PlaneCurve(Curve):
             start = np.interp(w, piece.seed_w, piece.seed_o)
         else:
             start = _hermite(w, piece.seed_w, piece.seed_o, piece.seed_d)
-        along, o = _on_plane(patch, run, self.axis, self.value, w, start, order)
-        across = patch.basis(1 - run, o, order)
+        along, o, across = _on_plane(patch, run, self.axis, self.value, w, start, order)
+        if across is None:
+            across = patch.basis(1 - run, o, order)
         bases = (along, across) if run == 0 else (across, along)
         found = [np.empty((len(w), 3)) for _ in range(_N_PARTIALS[order])]
         for a in range(0, len(w), _BLOCK):
@@ -887,10 +888,12 @@ def _iso_partials(piece: _Piece, w: np.ndarray, order: int) -> list[np.ndarray]:
 
 
 def _on_plane(patch: Patch, run: int, axis: int, value: float, w: np.ndarray,
-              start: np.ndarray, order: int) -> tuple[tuple[np.ndarray, np.ndarray], np.ndarray]:
+              start: np.ndarray, order: int):
     """Newton on the other parameter o at running parameter values w : (n,), from `start`
     (n,), so that coordinate `axis` of the patch is `value`: the w basis to `order` (as
-    Patch.basis) and o (n,). The w basis is evaluated once; each step needs only the plane's
+    Patch.basis), o (n,), and the o basis to `order` where the start was already on the plane
+    (every first step below 1e-15 of o's range, so o is the start: a solve from a piece's dense
+    solve), else None. The w basis is evaluated once; each step needs only the plane's
     coordinate and the weight along o. A step below 1e-9 of o's range is the last: Newton's
     next would be below rounding (quadratic convergence)."""
     lo, hi = patch.v_range if run == 0 else patch.u_range
@@ -898,8 +901,9 @@ def _on_plane(patch: Patch, run: int, axis: int, value: float, w: np.ndarray,
     fixed = (along[0], along[1][:, :1])
     o = np.clip(np.asarray(start, dtype=float), lo, hi)
     active = np.arange(len(o))
-    for _ in range(_NEWTON):
-        across = patch.basis(1 - run, o[active], 1)
+    for k in range(_NEWTON):
+        full = patch.basis(1 - run, o[active], max(order, 1) if k == 0 else 1)
+        across = (full[0], full[1][:, :2])
         part = (fixed[0][active], fixed[1][active])
         h = patch.homogeneous(*((part, across) if run == 0 else (across, part)),
                               columns=[axis, 3]).reshape(len(active), 2, 2)
@@ -907,11 +911,13 @@ def _on_plane(patch: Patch, run: int, axis: int, value: float, w: np.ndarray,
         g = x - value
         go = (h[:, 1, 0] - h[:, 1, 1] * x) / h[:, 0, 1]
         step = np.divide(g, go, out=np.zeros_like(g), where=go != 0)
+        if k == 0 and np.all(np.abs(step) <= 1e-15 * (hi - lo)):
+            return along, o, full
         o[active] = np.clip(o[active] - step, lo, hi)
         active = active[np.abs(step) > 1e-9 * (hi - lo)]
         if not len(active):
             break
-    return along, o
+    return along, o, None
 
 
 def _hermite(x: np.ndarray, xs: np.ndarray, ys: np.ndarray, ds: np.ndarray) -> np.ndarray:
@@ -1156,8 +1162,9 @@ def _solved_piece(face: CadFace, axis: int, value: float,
     keep = np.concatenate([[True], np.diff(w) > 0])
     keep[-1] = True
     w, o = w[keep], o[keep]
-    along, o = _on_plane(patch, run, axis, value, w, o, 1)
-    across = patch.basis(1 - run, o, 1)
+    along, o, across = _on_plane(patch, run, axis, value, w, o, 1)
+    if across is None:
+        across = patch.basis(1 - run, o, 1)
     s, sa, so = patch.combine(*((along, across) if run == 0 else (across, along)), 1)
     if run == 1:
         sa, so = so, sa
