@@ -42,12 +42,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser: every sub-command's, or only `command`'s (a module of
+    COMMANDS), when the command line names it."""
     parser = _Parser(prog="twin", description="Plan, verify and program robotic line-laser scans.")
     parser.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMANDS:
+    for name in COMMANDS if command is None else (command,):
         importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     for command in sub.choices.values():
         # SUPPRESS: absent after the sub-command, it leaves the value given before it.
@@ -67,9 +69,20 @@ def version() -> str:
         return "unknown (not installed)"
 
 
+def named_command(argv: Sequence[str]) -> str | None:
+    """The COMMANDS module the command line names (its first word after the options of `twin`
+    itself), None where it names none: then every sub-command's parser is built, for the help
+    or the error that lists them."""
+    words = [w for w in argv if w != "--debug"]
+    module = words[0].replace("-", "_") if words and not words[0].startswith("-") else None
+    return module if module in COMMANDS else None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     one_blas_thread()
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # Only the named command's module is imported (each imports its own options' modules).
+    args = build_parser(named_command(argv)).parse_args(argv)
     try:
         with warnings.catch_warnings(record=True) as held:
             code = _run(args)
