@@ -66,7 +66,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import io
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -1203,6 +1202,8 @@ def _home_report(plan: Plan, trajectory: Trajectory) -> dict[str, object]:
             "program_time_s": round(trajectory.program_time_s, 6)}
 
 
+# Rows of trajectory.csv formatted at once.
+CSV_BLOCK = 4096
 CSV_HEADER = ("time_s,segment,kind,q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm,"
               "quaternion_wxyz_w,quaternion_wxyz_x,quaternion_wxyz_y,quaternion_wxyz_z")
 
@@ -1215,8 +1216,12 @@ def trajectory_csv(traj: Trajectory) -> str:
     if traj.track is not None:
         numbers = np.column_stack([numbers, traj.track * 1e3])
         header, fmt = header + ",track_mm", fmt + ",%.4f"
-    buf = io.StringIO()
-    buf.write(header + "\n")
-    for t, seg, kind, row in zip(traj.t, traj.segment, traj.kind, numbers, strict=True):
-        buf.write(f"{t:.4f},{seg},{kind}," + (fmt % tuple(row)) + "\n")
-    return buf.getvalue()
+    # One % over a block of rows, not one per row: the same text, a fraction of the calls.
+    row = "%.4f,%d,%s," + fmt + "\n"
+    cells = np.empty((len(traj.t), 3 + numbers.shape[1]), dtype=object)
+    cells[:, 0], cells[:, 1], cells[:, 2], cells[:, 3:] = traj.t, traj.segment, traj.kind, numbers
+    parts = [header + "\n"]
+    for start in range(0, len(cells), CSV_BLOCK):
+        block = cells[start:start + CSV_BLOCK]
+        parts.append((row * len(block)) % tuple(block.ravel().tolist()))
+    return "".join(parts)
