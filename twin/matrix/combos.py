@@ -237,7 +237,7 @@ def split_sets(items: Sequence[str], host: PluginHost) -> tuple[dict, dict]:
     return stage, component
 
 
-def _code_hash(cls: type) -> str:
+def code_hash(cls: type) -> str:
     try:
         return hashlib.sha256(Path(inspect.getfile(cls)).read_bytes()).hexdigest()
     except (OSError, TypeError):  # defined interactively: fall back on its qualified name
@@ -251,7 +251,7 @@ def _component_key(host: PluginHost, stage: str, name: str, settings: Settings,
     component = host.create(kind, name, with_budget(stage, settings.params_for(stage, name),
                                                     budget))
     return {"name": name, "params": component.params(),
-            "code": _code_hash(host.get(kind, name).item)}
+            "code": code_hash(host.get(kind, name).item)}
 
 
 def content_key(surface_sha256: str, components: Mapping[str, Mapping[str, Any]],

@@ -28,6 +28,7 @@ from ..fileio import atomic_write_json
 from .combos import Combo
 from .figures import cloud_figures, seeds_summary
 from .report_html import write_preview
+from .sampling import FOLDER, SharedSampling
 from .table import KEYS
 
 DONE = "done.json"
@@ -91,7 +92,7 @@ def run_combo(combo: Combo, out: str) -> dict[str, Any]:
     folder.mkdir(parents=True, exist_ok=True)
     row, files, timings = _Row(combo), [], {}
     try:
-        _run_stages(combo, folder, row, files, timings)
+        _run_stages(combo, folder, row, files, timings, SharedSampling(Path(out) / FOLDER))
     except Exception as exc:  # a plugin's bug or a stage's refusal: this row only
         row.flag("failed", one_line(exc))
     atomic_write_json(folder / "timings.json", timings)
@@ -111,24 +112,29 @@ def _timed(timings: dict[str, float], name: str, fn, *args, **kwargs):
 
 
 def _run_stages(combo: Combo, folder: Path, row: _Row, files: list[str],
-                timings: dict[str, float]) -> None:
+                timings: dict[str, float], shared: SharedSampling) -> None:
     from ..pipeline.session import plan_part
     from ..pipeline.simulate import plan_surface
     from ..planfile import write_plan
+    from ..registry import default_host
 
     s = combo.settings
     result = _timed(timings, "plan_s", plan_part, combo.part, unit=s.unit, faces=s.faces,
                     scanner=s.scanner, scanner_file=s.scanner_file, methods=combo.methods,
-                    params=combo.params, seed=s.seed)
+                    params=combo.params, seed=s.seed, host=shared.host(default_host()))
     plan = result.plan
     write_plan(plan, folder / "plan.json")
     files.append("plan.json")
     timings.update({f"plan.{k}": v for k, v in result.timings.items()})
+    # The sections may come from the row that sampled them (twin.matrix.sampling): the
+    # planning time counts the sampler's time as measured there.
+    timings["plan.sampler_own"] = shared.seconds
+    planning = result.timings["total"] - result.timings.get("sampler", 0.0) + shared.seconds
     stats = plan.stats
     row.values.update(points=stats["n_points"],
                       viewpoints=stats["n_viewpoints"], scan_segments=stats["n_scan_segments"],
                       path_length_mm=round(stats["path_length"] * 1e3, 3),
-                      planning_time_s=round(result.timings["total"], 4),
+                      planning_time_s=round(planning, 4),
                       **{key: None if stats.get(key) is None else round(stats[key], 4)
                          for key in ("surface_max_mm", "surface_rmse_mm")})
     if plan.uncovered:

@@ -63,7 +63,8 @@ DEFINITIONS: dict[str, str] = {
     "scan_segments": "Scan strokes of the path.",
     "path_length_mm": "Length of the scanner's path, strokes and transits, in mm.",
     "planning_time_s": "Wall-clock time of planning, sampling to path, in s (differs from run "
-                       "to run).",
+                       "to run); the rows of a sampler plan from one sampling, each counting "
+                       "its time as measured where it was sampled.",
     "measuring_time_s": "Cycle time of the Ruckig-timed trajectory the robot twin flies, "
                         "transits included, in s (the paper's measuring time).",
     "reachable_pct": "Share of the viewpoints the robot reaches in one IK branch, clear of "
