@@ -157,7 +157,6 @@ class Patch:
         self._hpoles = np.concatenate([poles * weights[..., None], weights[..., None]], axis=2)
         self.knots = (np.asarray(knots_u, dtype=float), np.asarray(knots_v, dtype=float))
         self._basis = tuple(KnotBasis(k, d) for k, d in zip(self.knots, degree, strict=True))
-        self._flat = self._hpoles.reshape(-1, 4)
         self.u_range = (float(knots_u[degree[0]]), float(knots_u[-degree[0] - 1]))
         self.v_range = (float(knots_v[degree[1]]), float(knots_v[-degree[1] - 1]))
 
@@ -169,21 +168,74 @@ class Patch:
         uu, vv = np.meshgrid(u, v, indexing="ij")
         return [p.reshape(*uu.shape, 3) for p in self.partials(uu.ravel(), vv.ravel(), order)]
 
-    def basis(self, which: int, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-        """Parameter `which` (0: u, 1: v) at x : (n,), clipped to the patch -> the first acting
-        pole (n,) and the basis with its derivatives to `order`, (n, order + 1, degree + 1)."""
-        x = np.clip(np.asarray(x, dtype=float), *(self.u_range, self.v_range)[which])
+    @cached_property
+    def _cells(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], np.ndarray]:
+        """The patch as a polynomial on each knot cell, in the cell's own coordinates
+        s = (u - u_i) / (u_i+1 - u_i) and r alike, both in [0, 1]: per parameter the cells'
+        first knots and inverse widths, and the coefficients of s^a r^b laid out as a grid of
+        poles, (cells_u (p + 1), cells_v (q + 1), 4), so that `homogeneous` contracts them
+        with `basis`'s powers as it would contract poles with B-spline functions. The
+        coefficients are the Taylor expansion at the cell's first corner (exact for the
+        polynomial the cell is); powers cost a few products where the Cox-de Boor recursion
+        costs tens of array operations."""
+        starts, inverse = [], []
+        for k, d in zip(self.knots, self.degree, strict=True):
+            breaks = np.unique(k[d: len(k) - d])
+            starts.append(breaks[:-1])
+            inverse.append(1.0 / np.diff(breaks))
+        cu, cv = (a.ravel() for a in np.meshgrid(np.arange(len(starts[0])),
+                                                  np.arange(len(starts[1])), indexing="ij"))
+        (p, q), fact = self.degree, np.cumprod([1.0, *range(1, max(self.degree) + 1)])
+        corner = self.homogeneous(
+            *(self._knot_basis(which, first[cells], d)
+              for which, first, cells, d in ((0, starts[0], cu, p), (1, starts[1], cv, q))),
+            grid=self._hpoles)
+        su = (1.0 / inverse[0][cu])[:, None] ** np.arange(p + 1) / fact[: p + 1]
+        sv = (1.0 / inverse[1][cv])[:, None] ** np.arange(q + 1) / fact[: q + 1]
+        coef = (corner * su[:, :, None, None] * sv[:, None, :, None]).reshape(
+            len(starts[0]), len(starts[1]), p + 1, q + 1, 4)
+        grid = coef.transpose(0, 2, 1, 3, 4).reshape(len(starts[0]) * (p + 1), -1, 4)
+        return tuple(starts), tuple(inverse), np.ascontiguousarray(grid)
+
+    def _knot_basis(self, which: int, x: np.ndarray,
+                    order: int) -> tuple[np.ndarray, np.ndarray]:
+        """As `basis`, in B-spline functions: the first acting pole of _hpoles."""
         idx, vals = self._basis[which].local(x, order)
         return idx[:, 0], np.stack(vals, axis=1)
 
+    def basis(self, which: int, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        """Parameter `which` (0: u, 1: v) at x : (n,), clipped to the patch -> the first row
+        (or column) of _cells' grid that acts (n,) and the powers of the cell coordinate with
+        their derivatives in x to `order`, (n, order + 1, degree + 1)."""
+        x = np.clip(np.asarray(x, dtype=float), *(self.u_range, self.v_range)[which])
+        starts, inverse = self._cells[0][which], self._cells[1][which]
+        d = self.degree[which]
+        cell = np.clip(np.searchsorted(starts, x, side="right") - 1, 0, len(starts) - 1)
+        s = (x - starts[cell]) * inverse[cell]
+        powers = np.empty((len(x), d + 1))
+        powers[:, 0] = 1.0
+        for k in range(1, d + 1):
+            powers[:, k] = powers[:, k - 1] * s
+        out = np.zeros((len(x), order + 1, d + 1))
+        out[:, 0] = powers
+        scale = np.ones(len(x))
+        for m in range(1, min(order, d) + 1):
+            scale = scale * inverse[cell]
+            falling = [math.perm(k, m) for k in range(m, d + 1)]  # d^m s^k / ds^m = k!/(k-m)!
+            out[:, m, m:] = powers[:, : d + 1 - m] * (np.array(falling) * scale[:, None])
+        return cell * (d + 1), out
+
     def homogeneous(self, bu: tuple[np.ndarray, np.ndarray], bv: tuple[np.ndarray, np.ndarray],
-                    columns: slice | list[int] = slice(None)) -> np.ndarray:
+                    columns: slice | list[int] = slice(None),
+                    grid: np.ndarray | None = None) -> np.ndarray:
         """The homogeneous partials d^i/du^i d^j/dv^j of (w x, w y, w z, w) for every order i
-        of `bu` and j of `bv` (as `basis` gives them), the columns asked: (n, i, j, columns)."""
+        of `bu` and j of `bv` (as `basis` gives them), the columns asked: (n, i, j, columns).
+        grid: what the bases weigh, _cells' grid (default) or the poles (for `_knot_basis`)."""
         (iu, nu), (iv, nv) = bu, bv
         p, q = self.degree
-        flat = self._flat[:, columns]
-        rows = (iu[:, None, None] + np.arange(p + 1)[:, None]) * self._hpoles.shape[1] \
+        grid = self._cells[2] if grid is None else grid
+        flat = grid.reshape(-1, 4)[:, columns]
+        rows = (iu[:, None, None] + np.arange(p + 1)[:, None]) * grid.shape[1] \
             + iv[:, None, None] + np.arange(q + 1)
         # Only (p+1) x (q+1) poles act at a parameter: contract them along u, then along v.
         n, i, j = len(iu), nu.shape[1], nv.shape[1]
