@@ -192,9 +192,12 @@ def check_executor(executor: str, jobs: int | None, scheduler: str | None) -> No
 def run_combos(combos: Sequence[Combo], out: str, on_row: OnRow, executor: str = "local",
                jobs: int | None = None, scheduler: str | None = None,
                worker_timeout: float = WORKER_TIMEOUT) -> None:
+    from .sampling import samplers_first
+
     check_executor(executor, jobs, scheduler)
     if not combos:
         return
+    combos = samplers_first(combos)
     if executor == "dask":
         run_dask(combos, out, on_row, str(scheduler), worker_timeout)
     else:

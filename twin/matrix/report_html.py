@@ -115,15 +115,17 @@ def _path_strokes(plan: dict[str, Any]) -> list[dict[str, Any]]:
             for seg in plan.get("path", [])]
 
 
-def write_preview(folder: Path) -> Path | None:
+def write_preview(folder: Path, cloud: Any = None) -> Path | None:
     """folder/preview.json: at most CLOUD_MAX points of folder/cloud.ply (mm) with a 0..1
-    colour key (capture order), so the page never rereads a cloud of millions of points."""
+    colour key (capture order), so the page never rereads a cloud of millions of points.
+    cloud : that file's cloud when it is read already (twin.laser.cloud.Cloud)."""
     path = folder / "cloud.ply"
-    if not path.is_file():
-        return None
-    from ..laser.cloud import read_ply
+    if cloud is None:
+        if not path.is_file():
+            return None
+        from ..laser.cloud import read_ply
 
-    cloud = read_ply(path)[0]  # metres, whatever unit the file is in
+        cloud = read_ply(path)[0]  # metres, whatever unit the file is in
     keep = subsample(len(cloud.points), CLOUD_MAX)
     frame = np.asarray(cloud.frame, float)[keep]
     span = float(np.ptp(frame)) if len(frame) else 0.0

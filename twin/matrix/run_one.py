@@ -203,8 +203,11 @@ def _simulate(combo: Combo, plan, surface, folder: Path, row: _Row, files: list[
         report.update(sim.scan_output.report)
         timings.update({f"laser.{k}": v for k, v in sim.scan_output.timings.items()})
         files += sorted(report["laser"]["files"].values())
-        row.values.update(_cloud_figures(folder, plan, sim.trajectory, s.laser))
-        preview = write_preview(folder)
+        from ..laser.cloud import read_ply
+
+        cloud = read_ply(folder / "cloud.ply")[0]
+        row.values.update(_cloud_figures(cloud, plan, sim.trajectory, s.laser))
+        preview = write_preview(folder, cloud)
         if preview is not None:
             files.append(preview.name)
     atomic_write_json(folder / "report.json", report)
@@ -214,16 +217,14 @@ def _simulate(combo: Combo, plan, surface, folder: Path, row: _Row, files: list[
     _program(plan, cell, sim, folder, row, files, timings)
 
 
-def _cloud_figures(folder: Path, plan, trajectory, options) -> dict[str, float | None]:
+def _cloud_figures(cloud, plan, trajectory, options) -> dict[str, float | None]:
     """Stand-off and incidence over the first seed's cloud, from its profiles' laser origins
     (the frames the emulation cast from, those with an IK solution)."""
-    from ..laser.cloud import read_ply
     from ..laser.integrate import laser_frames
 
     scanner = options.emulated_scanner(plan.scanner)
     _, frames, joints = laser_frames(trajectory, scanner.profile_rate_hz, options.laser_during)
     origins = frames[~np.isnan(joints).any(axis=1), :3, 3]
-    cloud = read_ply(folder / "cloud.ply")[0]
     figures = cloud_figures(cloud.points, cloud.frame, cloud.incidence, origins, scanner.best)
     return {k: None if v is None else round(v, 3) for k, v in figures.items()}
 

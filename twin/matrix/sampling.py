@@ -21,6 +21,7 @@ import hashlib
 import io
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -71,6 +72,17 @@ def _unpack(path: Path) -> tuple[tuple[Section, ...], float, dict[str, Any]] | N
             return sections, float(data["seconds"]), json.loads(str(data["state"]))
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+def samplers_first(combos: Sequence[Any]) -> list[Any]:
+    """The combinations in the order to start them: the first of each part's sampler first,
+    the others after in their order, so that no two workers sample the same sections at once
+    (and, the rows being in registry order, the paper's per-point-cone baseline, the longest,
+    starts early)."""
+    firsts = {(c.part_label, c.sampler): i for i, c in reversed(list(enumerate(combos)))}
+    lead = set(firsts.values())
+    return ([combos[i] for i in sorted(lead)]
+            + [c for i, c in enumerate(combos) if i not in lead])
 
 
 @dataclass
