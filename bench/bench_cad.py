@@ -41,9 +41,10 @@ def _seconds(fn) -> tuple[float, object]:
 
 
 # Planning `total` before the general cut (main at cf02e00), normalised as bench_aims_mesh does,
-# from fresh `twin plan` runs at load ~10: the turned face failed (a point off its plane).
-BEFORE = {"iso-lines (default)": "-", "turned": "fails", "turned-wavy": "fails",
-          "notched": "-", "drilled": "-", "cylinder": "-", "bent": "-"}
+# from fresh `twin plan` runs at load ~9 (command CPU: 5.7, -, -, 12.3, 16.4, 6.8, 10.3 s): the
+# turned faces failed (a point 1.2-1.4e-6 m off its plane).
+BEFORE = {"iso-lines (default)": "0.83 s", "turned": "fails", "turned-wavy": "fails",
+          "notched": "3.86 s", "drilled": "5.94 s", "cylinder": "2.10 s", "bent": "3.27 s"}
 
 
 def section_cpu_ms(surface, planes: int = 21) -> tuple[float, float]:
