@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 FITS = ("nearest", "mean")
 DEFAULT_RADIUS = 1e-3
 NORMAL_SAMPLE = 2000
+CAST_BLOCK = 1 << 18  # rays cast at once by cad_heights: enough for every thread of a caster
 
 
 @dataclass(frozen=True)
@@ -96,11 +97,17 @@ def cad_heights(reference: SceneRayCaster, xy: np.ndarray, body: int | None = No
     """
     centre, radius = reference.scene.bounding_sphere
     top = centre[2] + radius + 0.01
-    origins = np.column_stack([xy, np.full(len(xy), top)])
-    down = np.broadcast_to([0.0, 0.0, -1.0], (len(xy), 3))  # one direction: no (k, 3) copy
-    distance, hit = reference.cast(origins, down, 2 * radius + 0.02)
-    on_part = hit >= 0 if body is None else hit == body
-    return np.where(on_part, top - distance, np.nan)
+    heights = np.empty(len(xy))
+    # In blocks: a mesh part's whole cloud is cast (a million rays), and the caster's arrays of
+    # them came at the peak of its simulation; each ray's hit is its own.
+    for first in range(0, len(xy), CAST_BLOCK):
+        at = xy[first:first + CAST_BLOCK]
+        origins = np.column_stack([at, np.full(len(at), top)])
+        down = np.broadcast_to([0.0, 0.0, -1.0], (len(at), 3))  # one direction: no copy
+        distance, hit = reference.cast(origins, down, 2 * radius + 0.02)
+        on_part = hit >= 0 if body is None else hit == body
+        heights[first:first + len(at)] = np.where(on_part, top - distance, np.nan)
+    return heights
 
 
 def _near_cells(points_xy: np.ndarray, xy: np.ndarray, radius: float) -> np.ndarray:
@@ -114,12 +121,24 @@ def _near_cells(points_xy: np.ndarray, xy: np.ndarray, radius: float) -> np.ndar
     span = int(np.ceil((hi[1] - lo[1]) / radius)) + 3
 
     def cells(at: np.ndarray, j: int) -> np.ndarray:
-        return np.floor((at[:, j] - lo[j]) / radius).astype(np.int64)
+        # in place: the cloud's columns are a million points, and this runs at the peak of
+        # a large part's simulation
+        index = at[:, j] - lo[j]
+        index /= radius
+        np.floor(index, out=index)
+        return index.astype(np.int64)
+
+    def numbers(at: np.ndarray) -> np.ndarray:
+        number = cells(at, 0)
+        number *= span
+        number += cells(at, 1)
+        return number
 
     cmm = np.column_stack([cells(xy, 0), cells(xy, 1)])
     around = np.concatenate([cmm + np.array([i, j]) for i in (-1, 0, 1) for j in (-1, 0, 1)])
     near = np.unique(around[:, 0] * span + around[:, 1])
-    return np.flatnonzero(np.isin(cells(points_xy, 0) * span + cells(points_xy, 1), near))
+    # a look-up table over the few cells' range, not a sort of the whole cloud's numbers
+    return np.flatnonzero(np.isin(numbers(points_xy), near, kind="table"))
 
 
 def stats_mm(deviation: np.ndarray) -> dict[str, Any]:

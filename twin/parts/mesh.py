@@ -528,7 +528,8 @@ class ClosestFaces:
         del gap
         used = np.zeros(len(vertices), dtype=bool)
         used[faces] = True
-        self._vertices = cKDTree(np.asarray(vertices, dtype=float)[used])
+        vertices = np.asarray(vertices, dtype=float)
+        self._vertices = cKDTree(vertices if used.all() else vertices[used])
         largest = float(radius.max()) if len(radius) else 0.0
         with np.errstate(divide="ignore"):
             level = np.floor(np.log2(largest / radius)) if largest > 0 else np.zeros(len(radius))

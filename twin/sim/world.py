@@ -177,34 +177,43 @@ def mesh_tiles(vertices: np.ndarray, faces: np.ndarray, max_faces: int = TILE_FA
     where the faces spread evenly) and the lowest and highest corners (t, 3) of each tile's
     axis-aligned box (`tile_mesh` makes a tile's own mesh).
     """
-    # Corner by corner, one (f, 3) array at a time (a million faces' corners are 24 MB each):
+    # Coordinate by coordinate, corner by corner, one (f,) array at a time: this runs at the
+    # peak of a large part's simulation (a million faces' (f, 3, 3) corners are 72 MB), and
     # reductions over the middle axis of (f, 3, 3) are ten times slower.
-    centroids = vertices[faces[:, 0]]
-    centroids += vertices[faces[:, 1]]
-    centroids += vertices[faces[:, 2]]
-    centroids /= 3.0
-    lo, hi = centroids.min(axis=0), centroids.max(axis=0)
+    def centroid(axis: int) -> np.ndarray:
+        column = vertices[:, axis]
+        out = column[faces[:, 0]]
+        out += column[faces[:, 1]]
+        out += column[faces[:, 2]]
+        out /= 3.0
+        return out
+
+    cx, cy = centroid(0), centroid(1)
+    lo, hi = np.array([cx.min(), cy.min()]), np.array([cx.max(), cy.max()])
     size = np.maximum(hi - lo, 1e-9)
     n_tiles = max(1, int(np.ceil(len(faces) / max_faces)))
     nx = max(1, round(np.sqrt(n_tiles * size[0] / size[1])))
     ny = max(1, int(np.ceil(n_tiles / nx)))
-    ix = np.minimum((nx * (centroids[:, 0] - lo[0]) / size[0]).astype(int), nx - 1)
-    iy = np.minimum((ny * (centroids[:, 1] - lo[1]) / size[1]).astype(int), ny - 1)
-    del centroids
-    cell = ix * ny + iy
+    cell = np.minimum((nx * (cx - lo[0]) / size[0]).astype(int), nx - 1)
+    del cx
+    cell *= ny
+    cell += np.minimum((ny * (cy - lo[1]) / size[1]).astype(int), ny - 1)
+    del cy
     # One stable sort, then each tile's faces in their order: a mask per tile over every face
     # would cost tiles x faces.
     order = np.argsort(cell, kind="stable")
     starts = np.r_[0, np.flatnonzero(np.diff(cell[order])) + 1]
+    del cell
     # Each tile's box from its faces' own boxes, reduced over the sorted runs at once.
-    corners = faces[order]
-    boxes = []
-    for extreme in (np.minimum, np.maximum):
-        box = vertices[corners[:, 0]]
-        extreme(box, vertices[corners[:, 1]], out=box)
-        extreme(box, vertices[corners[:, 2]], out=box)
-        boxes.append(extreme.reduceat(box, starts))
-        del box
+    corners = [faces[order, k] for k in range(3)]
+    boxes = np.empty((2, len(starts), 3))
+    for side, extreme in enumerate((np.minimum, np.maximum)):
+        for axis in range(3):
+            column = vertices[:, axis]
+            box = column[corners[0]]
+            extreme(box, column[corners[1]], out=box)
+            extreme(box, column[corners[2]], out=box)
+            boxes[side, :, axis] = extreme.reduceat(box, starts)
     return np.split(order, starts[1:]), boxes[0], boxes[1]
 
 
