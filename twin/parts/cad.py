@@ -159,6 +159,7 @@ class Patch:
         self._basis = tuple(KnotBasis(k, d) for k, d in zip(self.knots, degree, strict=True))
         self.u_range = (float(knots_u[degree[0]]), float(knots_u[-degree[0] - 1]))
         self.v_range = (float(knots_v[degree[1]]), float(knots_v[-degree[1] - 1]))
+        self._tables: dict[str, np.ndarray] = {}
 
     def grid_params(self, nu: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
         return np.linspace(*self.u_range, nu), np.linspace(*self.v_range, nv)
@@ -172,9 +173,9 @@ class Patch:
     def _cells(self) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...], np.ndarray]:
         """The patch as a polynomial on each knot cell, in the cell's own coordinates
         s = (u - u_i) / (u_i+1 - u_i) and r alike, both in [0, 1]: per parameter the cells'
-        first knots and inverse widths, and the coefficients of s^a r^b laid out as a grid of
-        poles, (cells_u (p + 1), cells_v (q + 1), 4), so that `homogeneous` contracts them
-        with `basis`'s powers as it would contract poles with B-spline functions. The
+        first knots and inverse widths, and the coefficients of s^a r^b, (cells_u cells_v,
+        p + 1, q + 1, 4), which `homogeneous` contracts with `basis`'s powers as it would
+        contract poles with B-spline functions. The
         coefficients are the Taylor expansion at the cell's first corner (exact for the
         polynomial the cell is); powers cost a few products where the Cox-de Boor recursion
         costs tens of array operations."""
@@ -192,10 +193,17 @@ class Patch:
             grid=self._hpoles)
         su = (1.0 / inverse[0][cu])[:, None] ** np.arange(p + 1) / fact[: p + 1]
         sv = (1.0 / inverse[1][cv])[:, None] ** np.arange(q + 1) / fact[: q + 1]
-        coef = (corner * su[:, :, None, None] * sv[:, None, :, None]).reshape(
-            len(starts[0]), len(starts[1]), p + 1, q + 1, 4)
-        grid = coef.transpose(0, 2, 1, 3, 4).reshape(len(starts[0]) * (p + 1), -1, 4)
-        return tuple(starts), tuple(inverse), np.ascontiguousarray(grid)
+        coef = corner * su[:, :, None, None] * sv[:, None, :, None]
+        return tuple(starts), tuple(inverse), coef
+
+    def _cell_table(self, columns: slice | list[int]) -> np.ndarray:
+        """_cells' coefficients of the columns asked, (cells, p + 1, (q + 1) columns), the cell
+        (cu, cv) at row cu * cells_v + cv: one gather a point fetches its cell."""
+        key = str(columns)
+        if key not in self._tables:
+            coef = self._cells[2][..., columns]
+            self._tables[key] = np.ascontiguousarray(coef.reshape(len(coef), coef.shape[1], -1))
+        return self._tables[key]
 
     def _knot_basis(self, which: int, x: np.ndarray,
                     order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -204,9 +212,9 @@ class Patch:
         return idx[:, 0], np.stack(vals, axis=1)
 
     def basis(self, which: int, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
-        """Parameter `which` (0: u, 1: v) at x : (n,), clipped to the patch -> the first row
-        (or column) of _cells' grid that acts (n,) and the powers of the cell coordinate with
-        their derivatives in x to `order`, (n, order + 1, degree + 1)."""
+        """Parameter `which` (0: u, 1: v) at x : (n,), clipped to the patch -> the knot cell
+        along that parameter (n,) and the powers of the cell coordinate with their derivatives
+        in x to `order`, (n, order + 1, degree + 1)."""
         x = np.clip(np.asarray(x, dtype=float), *(self.u_range, self.v_range)[which])
         starts, inverse = self._cells[0][which], self._cells[1][which]
         d = self.degree[which]
@@ -223,23 +231,26 @@ class Patch:
             scale = scale * inverse[cell]
             falling = [math.perm(k, m) for k in range(m, d + 1)]  # d^m s^k / ds^m = k!/(k-m)!
             out[:, m, m:] = powers[:, : d + 1 - m] * (np.array(falling) * scale[:, None])
-        return cell * (d + 1), out
+        return cell, out
 
     def homogeneous(self, bu: tuple[np.ndarray, np.ndarray], bv: tuple[np.ndarray, np.ndarray],
                     columns: slice | list[int] = slice(None),
                     grid: np.ndarray | None = None) -> np.ndarray:
         """The homogeneous partials d^i/du^i d^j/dv^j of (w x, w y, w z, w) for every order i
         of `bu` and j of `bv` (as `basis` gives them), the columns asked: (n, i, j, columns).
-        grid: what the bases weigh, _cells' grid (default) or the poles (for `_knot_basis`)."""
+        grid: the poles (for `_knot_basis`); None: _cells' coefficients (for `basis`)."""
         (iu, nu), (iv, nv) = bu, bv
         p, q = self.degree
-        grid = self._cells[2] if grid is None else grid
-        flat = grid.reshape(-1, 4)[:, columns]
-        rows = (iu[:, None, None] + np.arange(p + 1)[:, None]) * grid.shape[1] \
-            + iv[:, None, None] + np.arange(q + 1)
-        # Only (p+1) x (q+1) poles act at a parameter: contract them along u, then along v.
         n, i, j = len(iu), nu.shape[1], nv.shape[1]
-        local = np.take(flat, rows.reshape(n, -1), axis=0).reshape(n, p + 1, -1)
+        if grid is None:
+            local = np.take(self._cell_table(columns), iu * len(self._cells[0][1]) + iv, axis=0)
+        else:
+            flat = grid.reshape(-1, 4)[:, columns]
+            rows = (iu[:, None, None] + np.arange(p + 1)[:, None]) * grid.shape[1] \
+                + iv[:, None, None] + np.arange(q + 1)
+            # Only (p+1) x (q+1) poles act at a parameter.
+            local = np.take(flat, rows.reshape(n, -1), axis=0).reshape(n, p + 1, -1)
+        # Contract along u, then along v.
         along_u = np.matmul(nu, local).reshape(n, i, q + 1, -1).transpose(0, 2, 1, 3)
         both = np.matmul(nv, along_u.reshape(n, q + 1, -1)).reshape(n, j, i, -1)
         return both.transpose(0, 2, 1, 3)
