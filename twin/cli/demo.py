@@ -10,12 +10,17 @@ option still applies and overrides them):
   per-point-cone baseline needs a scan stroke per point of a section: ~20x the scan time of the
   viewable-cone plans, and at full density its clouds alone run to gigabytes.
 
-What it costs (issue 16, measured on a shared 2-core machine): 30 rows, about 200 CPU seconds,
-so at least ~100 s on two cores. A viewable-cone row takes ~2 CPU s; a per-point-cone row ~9
-(~14 with the error-driven sampler), for its ~450 s cycle: the motion timed and solved at every
-4 ms sample (~45 %), the clearance check (~12 %) and the laser over it. The per-point-cone rows
-are three quarters of the demo. It still runs every row: the issue's 24 (without error-driven)
-would save a fifth, and only dropping the paper's baseline planner would come near 35 s.
+What it costs (issue 16, measured on a shared 2-core machine at load 3-7): 30 rows, ~133 CPU
+seconds for the whole command (~181 before the motion and sampling work of the issue), so at
+least ~67 s on two idle cores against the issue's aim of 35 s. Run one after another in one
+process, the rows take ~103 CPU s: a viewable-cone row ~1.2 CPU s, a per-point-cone row ~4.5-7
+(median 5.5) for its ~470 s cycle of ~118 000 samples at 4 ms: the motion timed and solved at
+every sample and every 0.2 mm of path (~2 CPU s: IK and the branch choice along each stroke,
+the Ruckig speed profile, the tilt search), the laser over its 2.6 M rays (~2, twin/laser),
+the clearance check (~0.75, twin/sim) and the maps (~0.45). The 15 per-point-cone rows alone
+need ~85 CPU s, more than the aim: the demo still runs every row (the issue's 24, without
+error-driven, would save a fifth), and only dropping the paper's baseline planner would come
+near 35 s. A part's sampler samples once for all its rows (twin.matrix.sampling).
 """
 
 from __future__ import annotations

@@ -32,9 +32,12 @@ viewpoints, the tilts TILTS_DEG of the scanner about its laser line are tried (i
 pivoting about the fan's point at the best stand-off, so the line on the surface stays where it
 was and only the incidence along the travel changes), each constant along the stroke, kept only
 if every covered point stays within the scanner's incidence and depth of field and no reachable
-sample is lost. A tilt that keeps every quadrant along the stroke (confdata constant: the
-program can run it with ConfL \\On) is recorded in `Trajectory.tilt_fixes`, and flown only
-where the settings allow it (`margin_tilt`): it moves where the profiles land, and on the
+sample is lost (a tilt is not solved where it cannot keep joint 1's quadrant: the plain stroke
+reaches every pose, and joint 1 of either shoulder, which the wrist centre alone decides,
+crosses a quadrant boundary along the tilted stroke). A tilt that keeps every quadrant along the
+stroke (confdata constant: the program can run it with ConfL \\On) is recorded in
+`Trajectory.tilt_fixes`, and flown only where the settings allow it (`margin_tilt`): it moves
+where the profiles land, and on the
 default part placed by `twin place` it cost 0.09 % of coverage (docs/robots.md, "Configuration
 margin"). Tilting about the travel axis and the scanner's 180-degree turn about its bisector
 were measured too and change no quadrant. `Trajectory.tilts` records the tilts flown;
