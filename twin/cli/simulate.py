@@ -150,6 +150,9 @@ def _fly(args: argparse.Namespace, plan, surface, staged, laser, margin_mm: floa
         loaded = time.perf_counter()
         result = simulate(plan, surface, cell, margin=margin_mm * 1e-3, dt=dt,
                           gui=args.gui, emulate_scan=hook)
+    # The hook holds the laser's prepared scene (its ray caster's structure) and coverage
+    # index: dropped before the view copies the part's mesh (the peak at 1 M faces).
+    del hook
     simulated = time.perf_counter()
     scan = result.scan_output
     report = {**result.report, **(scan.report if scan else {})}

@@ -56,6 +56,7 @@ if TYPE_CHECKING:
     import trimesh
 
     from ..model import Plan, ScannerSpec
+    from ..parts.mesh import MeshArrays
     from ..parts.surface import Surface
     from ..robot.cell import Cell
     from ..robot.motion import Trajectory
@@ -162,12 +163,12 @@ def _ray_top(surface: Surface) -> np.ndarray | None:
     return surface.grid_partials(*surface.mesh_params(tolerance=MESH_TOLERANCE))[0]
 
 
-def ray_mesh(surface: Surface) -> trimesh.Trimesh:
-    """The part's mesh for ray casting, part frame, m (parametric parts re-tessellated to
-    MESH_TOLERANCE; a mesh part is its own geometry)."""
+def ray_mesh(surface: Surface) -> trimesh.Trimesh | MeshArrays:
+    """The part's mesh for ray casting, part frame, m: its `vertices` and `faces`, read only
+    (parametric parts re-tessellated to MESH_TOLERANCE; a mesh part is its own geometry)."""
     top = _ray_top(surface)
     if top is None:
-        return surface.to_mesh()
+        return surface.mesh_arrays()
     import trimesh
 
     from ..parts.bspline import plate_from_grid

@@ -439,6 +439,13 @@ class MeshSurface(Surface):
         mesh.face_normals = self._whole.face_normals.copy()
         return mesh
 
+    def mesh_arrays(self) -> MeshArrays:
+        # the whole mesh's own (36 MB at 1 M faces), as plain read-only views
+        arrays = [a.view(np.ndarray) for a in (self._whole.vertices, self._whole.faces)]
+        for a in arrays:
+            a.flags.writeable = False
+        return MeshArrays(*arrays)
+
     @cached_property
     def sha256(self) -> str:
         """Surface.sha256 of the mesh, without copying it first."""

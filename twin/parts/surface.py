@@ -63,6 +63,11 @@ class Surface(ABC):
     def to_mesh(self):  # -> trimesh.Trimesh
         """The part as a triangle mesh (a closed solid where the part is one), metres."""
 
+    def mesh_arrays(self):  # -> anything with `vertices` and `faces`
+        """to_mesh()'s vertices and faces for a caller that only reads them: a mesh part gives
+        its own arrays, read-only, not a copy (to_mesh() is the caller's to change)."""
+        return self.to_mesh()
+
     @cached_property
     def sha256(self) -> str:
         """Content hash of the geometry, for caching and for the plan's provenance."""

@@ -143,7 +143,7 @@ def simulate(plan: Plan, surface: Surface, cell: Cell, *, margin: float = DEFAUL
     robot = cell.robot
     motion = _motion_of(plan, cell, settings)
     traj = motion()
-    with World(cell, surface.to_mesh(), gui=gui) as world:
+    with World(cell, surface.mesh_arrays(), gui=gui) as world:
         collisions = _check(world, traj, margin)
         if len(collisions):
             traj, collisions = _other_branches(plan, cell, settings, world, margin, traj,

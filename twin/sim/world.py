@@ -49,6 +49,7 @@ from ..geometry.quaternion import matrix_to_quaternion, wxyz_to_xyzw
 if TYPE_CHECKING:
     import trimesh
 
+    from ..parts.mesh import MeshArrays
     from ..robot.cell import Cell
     from ..robot.motion import Trajectory
 
@@ -251,7 +252,8 @@ class World:
     """The cell in PyBullet, as a context manager.
 
     cell : the robot, the part's placement and the table.
-    part_mesh : the part in its own frame, metres (Surface.to_mesh()); None for an empty cell.
+    part_mesh : the part in its own frame, metres: anything with `vertices` and `faces`, which
+        the world only reads (Surface.mesh_arrays()); None for an empty cell.
     gui : open PyBullet's window (needs a display) instead of the headless DIRECT mode.
 
     Inside the `with` block, `client` is the PyBullet physics client id and `robot_id`,
@@ -259,7 +261,7 @@ class World:
     lies in the clearance check's helper bodies (its box and mesh tiles).
     """
 
-    def __init__(self, cell: Cell, part_mesh: trimesh.Trimesh | None = None, *,
+    def __init__(self, cell: Cell, part_mesh: trimesh.Trimesh | MeshArrays | None = None, *,
                  gui: bool = False) -> None:
         if gui:
             require_display()
