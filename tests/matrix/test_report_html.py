@@ -81,3 +81,20 @@ def test_subsample_is_sorted_unique_and_repeatable():
     assert len(idx) == 100 and np.all(np.diff(idx) > 0) and idx.max() < 1000
     assert np.array_equal(idx, subsample(1000, 100))
     assert np.array_equal(subsample(50, 100), np.arange(50))
+
+
+def test_a_rows_pictures_are_embedded_as_the_row_made_them(tmp_path):
+    """report.html takes a row's maps from its pictures.json (made in the row's worker), and
+    makes those it lacks."""
+    from PIL import Image
+
+    from twin.matrix.report_html import PICTURE_URIS, _pictures, png_uri, write_pictures
+
+    for name, colour in (("deviation.png", (200, 30, 30)), ("coverage.png", (30, 200, 30))):
+        Image.new("RGB", (40, 30), colour).save(tmp_path / name)
+    write_pictures(tmp_path)
+    assert _pictures(tmp_path) == {name: png_uri(tmp_path / name)
+                                   for name in ("deviation.png", "coverage.png")}
+    (tmp_path / PICTURE_URIS).write_text('{"deviation.png": "data:kept"}')
+    assert _pictures(tmp_path) == {"deviation.png": "data:kept",
+                                   "coverage.png": png_uri(tmp_path / "coverage.png")}

@@ -37,6 +37,8 @@ CLOUD_MIN, CLOUD_MAX = 2_000, 20_000
 PICTURES = ("deviation.png", "coverage.png")
 SAMPLING_PICTURE = "sampling.png"
 PREVIEW = "preview.json"
+# The pictures as the page embeds them, made by the row (write_pictures).
+PICTURE_URIS = "pictures.json"
 SAMPLING_BUDGET = (11, 41)  # planes, points: `twin plot-sampling`'s defaults
 # The maps as drawn (990 px wide): a click shows them at full width, where a smaller copy would
 # blur. A deviation map is ~220 kB of base64 at this size, twice its 560 px copy's.
@@ -107,6 +109,26 @@ def png_uri(path: Path, max_side: int = PICTURE_SIDE, colours: int = PICTURE_COL
         buf = io.BytesIO()
         im.quantize(colours).save(buf, format="PNG", optimize=True)
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def write_pictures(folder: Path) -> Path | None:
+    """folder/pictures.json: the row's maps as the page embeds them (png_uri), made where the row
+    runs, beside the others, not by the page's writer one after another once every row is
+    done (~0.1 CPU s a map)."""
+    uris = {name: png_uri(folder / name) for name in PICTURES if (folder / name).is_file()}
+    return atomic_write_json(folder / PICTURE_URIS, uris) if uris else None
+
+
+def _pictures(folder: Path) -> dict[str, str]:
+    """The maps of a row's folder as data URIs: those its pictures.json holds, the others (a
+    folder from before it, or a file it lacks) made now."""
+    try:
+        made = json.loads((folder / PICTURE_URIS).read_text("utf-8"))
+    except (OSError, ValueError):
+        made = {}
+    made = made if isinstance(made, dict) else {}
+    return {name: made[name] if isinstance(made.get(name), str) else png_uri(folder / name)
+            for name in PICTURES if (folder / name).is_file()}
 
 
 def _path_strokes(plan: dict[str, Any]) -> list[dict[str, Any]]:
@@ -209,8 +231,7 @@ def gather(out: Path, combos: Sequence[Combo], rows: Sequence[dict[str, Any]],
                       "label": " / ".join(combo.names), "status": row.get("status"),
                       "default": dict(combo.methods) == DEFAULT_METHODS,
                       "path": _path_strokes(plan), "cloud": _cloud(folder, budget),
-                      "pictures": {name: png_uri(folder / name) for name in PICTURES
-                                   if (folder / name).is_file()}})
+                      "pictures": _pictures(folder)})
     return {"parts": parts, "combos": items,
             "sampling": sampling_picture(out, combos) if sampling else {}}
 

@@ -1,8 +1,9 @@
 """Run one combination into its own folder, and tell a finished folder from an unfinished one.
 
 DIR/<part>/<sampler>__<planner>__<path>/ receives plan.json, report.json, cloud.ply, coverage.png,
-deviation.png, program.mod (RAPID) and timings.json (no laser files with --no-laser),
-each written atomically, then `done.json` (the content key, the files and the table row) LAST.
+deviation.png, preview.json and pictures.json (the cloud and the maps as report.html embeds
+them), program.mod (RAPID) and timings.json (no laser files with --no-laser), each written
+atomically, then `done.json` (the content key, the files and the table row) LAST.
 A folder is finished only when its done.json parses, carries the current key and every file it
 lists exists: a run killed at any instant leaves either a finished folder or one that the next
 run redoes from scratch.
@@ -27,7 +28,7 @@ from ..errors import TwinError
 from ..fileio import atomic_write_json
 from .combos import Combo
 from .figures import cloud_figures, seeds_summary
-from .report_html import write_preview
+from .report_html import write_pictures, write_preview
 from .sampling import FOLDER, SharedSampling
 from .table import KEYS
 
@@ -210,11 +211,19 @@ def _simulate(combo: Combo, plan, surface, folder: Path, row: _Row, files: list[
         preview = write_preview(folder, cloud)
         if preview is not None:
             files.append(preview.name)
+        _pictures(folder, files)
     atomic_write_json(folder / "report.json", report)
     files.append("report.json")
     _fill_simulation(row, report)
     _fill_laser(row, report)
     _program(plan, cell, sim, folder, row, files, timings)
+
+
+def _pictures(folder: Path, files: list[str]) -> None:
+    """The row's maps as report.html embeds them (report_html.write_pictures)."""
+    pictures = write_pictures(folder)
+    if pictures is not None:
+        files.append(pictures.name)
 
 
 def _cloud_figures(cloud, plan, trajectory, options) -> dict[str, float | None]:
@@ -252,6 +261,7 @@ def _simulate_setups(combo: Combo, plan, surface, folder: Path, row: _Row, files
     atomic_write_json(folder / "report.json", report)
     files += ["report.json", *(f"{r['folder']}/report.json" for r in report["setups"]),
               *(name for name in ("cloud.ply", "coverage.png") if (folder / name).is_file())]
+    _pictures(folder, files)
     row.values.update(setups=report["n_setups"],
                       overlap_pct=(report["overlap"]["percent"] if report.get("overlap")
                                    and report["n_setups"] > 1 else None))
