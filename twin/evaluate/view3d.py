@@ -79,7 +79,7 @@ def _broken(runs: list[np.ndarray]) -> list[list[float] | None]:
 def part_trace(surface: Surface, cell: Cell) -> dict[str, Any]:
     from ..matrix.report_html import decimate_mesh
 
-    mesh = surface.to_mesh()
+    mesh = surface.mesh_arrays()
     v, f = decimate_mesh(mesh.vertices, mesh.faces, MAX_FACES)
     xyz = _columns(_mm(_moved(cell.base_T_part, v)))
     return {"type": "mesh3d", "name": f"part ({len(f)} triangles shown)", **xyz,

@@ -134,7 +134,12 @@ class SceneRayCaster(RayCaster):
 
     @cached_property
     def backend(self) -> Any:
-        return self.build(self.scene)
+        built = self.build(self.scene)
+        # The merged arrays are a build's input, not its backend's (embree takes float32
+        # copies): 36 MB at a million faces not held through the scan. A later reader merges
+        # them again.
+        self.scene.__dict__.pop("merged", None)
+        return built
 
     @property
     def scene(self) -> Scene:
