@@ -217,8 +217,11 @@ def _geodesic_lengths(vertices: np.ndarray, faces: np.ndarray, index: np.ndarray
 def footprint_params(curve: Curve, count: int) -> np.ndarray:
     """(count,) parameters of `count` points of equal Y step along a section (ends included)."""
     dense = DenseCurve.of(curve)
-    # the small arc term keeps the footprint increasing where a section runs straight up
-    walked = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(dense.points[:, 1]))
+    # the small arc term keeps the footprint increasing where a section runs straight up; a
+    # step of Y beyond two arc steps is a gap between a section's pieces (no continuous step
+    # is longer than its arc), which carries no points: it counts as two steps
+    walked = np.concatenate([[0.0], np.cumsum(np.minimum(np.abs(np.diff(dense.points[:, 1])),
+                                                         2.0 * dense.step)
                                               + 1e-9 * dense.step)])
     return np.interp(np.linspace(0.0, walked[-1], count), walked, dense.t)
 

@@ -70,3 +70,24 @@ class Curve(ABC):
     def param_at_arc(self, s: np.ndarray) -> np.ndarray:
         """s : (n,) arc length from t = 0, m -> (n,) parameters in [0, 1]."""
         return np.clip(self._arc_table[1](np.clip(s, 0.0, self.length)), 0.0, 1.0)
+
+
+class SubCurve(Curve):
+    """The stretch t in [t0, t1] of `curve`, on its own t in [0, 1]."""
+
+    def __init__(self, curve: Curve, t0: float, t1: float) -> None:
+        self.curve, self.t0, self.t1 = curve, float(t0), float(t1)
+
+    def _t(self, t: np.ndarray) -> np.ndarray:
+        return self.t0 + (self.t1 - self.t0) * np.asarray(t, dtype=float)
+
+    def points(self, t: np.ndarray) -> np.ndarray:
+        return self.curve.points(self._t(t))
+
+    def derivatives(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d1, d2 = self.curve.derivatives(self._t(t))
+        k = self.t1 - self.t0
+        return d1 * k, d2 * (k * k)
+
+    def normals(self, t: np.ndarray) -> np.ndarray:
+        return self.curve.normals(self._t(t))

@@ -13,9 +13,15 @@ from functools import cached_property
 
 import numpy as np
 
-from ..geometry.curve import Curve
+from ..errors import InputError, PlanningError
+from ..geometry.curve import Curve, SubCurve
 
 SWEEP_AXIS = np.array([1.0, 0.0, 0.0])
+# Where an end section is too short, the section length is looked at on this many planes across
+# the sweep, and the end found between the last too short and the first long enough one by
+# bisection to this share of the sweep (2^-16: 3 um on a 200 mm part).
+ROOM_GRID = 17
+ROOM_TOL = 2.0**-16
 
 
 class Surface(ABC):
@@ -83,3 +89,105 @@ def mesh_sha256(vertices: np.ndarray, faces: np.ndarray) -> str:
     h.update(np.ascontiguousarray(vertices, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(faces, dtype="<i8").tobytes())
     return h.hexdigest()
+
+
+def section_length(surface: Surface, x: float) -> float:
+    """The arc length of the section at `x`, m (0 where the plane cuts nothing). Not its
+    chord: a section in pieces (the cut next to a faceted cap's rim) spans gaps it has no
+    points on."""
+    try:
+        return surface.section(x).length
+    except PlanningError:
+        return 0.0
+
+
+def with_room(surface: Surface, min_length: float, need: str, hint: str) -> Surface:
+    """`surface`, or the same surface whose sweep range ends where its sections are at least
+    `min_length` long (docs/methods.md, "Where the sections stand").
+
+    A round or pointed part's section at its extreme x is a point (a disc, a sphere, a square
+    turned 45 deg): the points a sampler must put on it would coincide. Each end of the range
+    moves in to the first plane whose section is long enough; the strip beyond is not sampled
+    (the coverage stage reports it). A part whose end sections are long enough is returned as
+    it is. `need` says what the length is for and `hint` what to do, in the error raised when no
+    section has it.
+    """
+    lo, hi = surface.sweep_range()
+    if min(section_length(surface, x) for x in (lo, hi)) >= min_length:
+        return surface
+    xs = np.linspace(lo, hi, ROOM_GRID)
+    lengths = np.array([section_length(surface, x) for x in xs])
+    ok = np.flatnonzero(lengths >= min_length)
+    if not len(ok):
+        raise InputError(f"{surface.name}: no section is long enough for {need}: the longest "
+                         f"of {ROOM_GRID} across the part is {lengths.max() * 1e3:.3g} mm; {hint}",
+                         stage="part")
+
+    def bisect(bad: float, good: float) -> float:
+        while abs(good - bad) > ROOM_TOL * (hi - lo):
+            mid = 0.5 * (bad + good)
+            if section_length(surface, mid) >= min_length:
+                good = mid
+            else:
+                bad = mid
+        return good
+
+    start = xs[0] if ok[0] == 0 else bisect(xs[ok[0] - 1], xs[ok[0]])
+    end = xs[-1] if ok[-1] == len(xs) - 1 else bisect(xs[ok[-1] + 1], xs[ok[-1]])
+    return SweptBetween(surface, float(start), float(end))
+
+
+class SweptBetween(Surface):
+    """`surface` with its sweep range narrowed to [start, end]; everything else is its own."""
+
+    def __init__(self, surface: Surface, start: float, end: float) -> None:
+        self.inner, self._range = surface, (start, end)
+        self.name, self.source, self.unit, self.faces = (surface.name, surface.source,
+                                                         surface.unit, surface.faces)
+
+    def __getattr__(self, name: str):
+        # what a part kind has beyond the contract (a mesh's faces, a CAD part's patches)
+        if name == "inner":
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+    @property
+    def bounds(self) -> np.ndarray:
+        return self.inner.bounds
+
+    def sweep_range(self) -> tuple[float, float]:
+        return self._range
+
+    def section(self, x: float) -> Curve:
+        return self.inner.section(x)
+
+    def spine(self) -> Curve:
+        """The part's spine between the planes x = start and x = end (it runs along +X)."""
+        spine = self.inner.spine()
+        return SubCurve(spine, *(_param_at(spine, x) for x in self._range))
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        return self.inner.distance(points)
+
+    def normals_at(self, points: np.ndarray) -> np.ndarray:
+        return self.inner.normals_at(points)
+
+    def to_mesh(self):  # -> trimesh.Trimesh
+        return self.inner.to_mesh()
+
+    @property
+    def sha256(self) -> str:
+        return self.inner.sha256
+
+
+def _param_at(curve: Curve, x: float) -> float:
+    """The parameter where `curve`, running along +X, crosses the plane at `x` (0 or 1 where
+    it starts beyond or ends before it), by bisection to the doubles' resolution."""
+    ends = curve.points(np.array([0.0, 1.0]))[:, 0]
+    if x <= ends[0] or x >= ends[1]:
+        return 0.0 if x <= ends[0] else 1.0
+    t0, t1 = 0.0, 1.0
+    for _ in range(52):
+        mid = 0.5 * (t0 + t1)
+        t0, t1 = (mid, t1) if curve.points(np.array([mid]))[0, 0] < x else (t0, mid)
+    return t1
