@@ -4,6 +4,7 @@ others, the same sections as sampling again; another input samples again."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from twin.matrix.sampling import SharedSampling
 from twin.pipeline.session import plan_part
@@ -38,10 +39,14 @@ def test_rows_of_one_sampler_sample_once_and_plan_alike(tmp_path):
     assert len(list(tmp_path.glob("*.npz"))) == 2
 
 
-def test_an_unreadable_sampling_is_sampled_again(tmp_path):
+@pytest.mark.parametrize("spoil", [lambda b: b"not an npz file", lambda b: b"",
+                                   lambda b: b[:len(b) // 2]],
+                         ids=["garbage", "empty", "truncated"])
+def test_an_unreadable_sampling_is_sampled_again(tmp_path, spoil):
     first, _ = _plan(tmp_path)
     (kept,) = tmp_path.glob("*.npz")
-    kept.write_bytes(b"not an npz file")
+    whole = kept.read_bytes()
+    kept.write_bytes(spoil(whole))
     again, _ = _plan(tmp_path)
     assert _same_sections(again, first)
-    assert kept.read_bytes()[:2] == b"PK"  # written anew
+    assert kept.read_bytes()[:2] == b"PK" and len(kept.read_bytes()) > len(whole) // 2  # anew

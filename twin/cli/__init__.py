@@ -74,7 +74,9 @@ def named_command(argv: Sequence[str]) -> str | None:
     itself), None where it names none: then every sub-command's parser is built, for the help
     or the error that lists them."""
     words = [w for w in argv if w != "--debug"]
-    module = words[0].replace("-", "_") if words and not words[0].startswith("-") else None
+    # Only a command's own spelling: 'plot_sampling' is no command, and its error lists them all.
+    module = (words[0].replace("-", "_") if words and not words[0].startswith("-")
+              and "_" not in words[0] else None)
     return module if module in COMMANDS else None
 
 

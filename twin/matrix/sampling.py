@@ -7,16 +7,17 @@ takes ~3 CPU s a row on the default part at the demo's budget).
 
 A sampler's sections depend only on what it is given: the part's geometry as it reaches the
 sampler (planning frame, scanned faces), the sampler with its parameters and the hash of its
-code, the scanner, the random generator's state and the tool's version. The file's name is a
-hash of them, so a change to any samples again, and the sections read back are the ones the
-sampler gave (the same doubles: the plans are the same byte for byte). A file that cannot be
-read is sampled again. The rows' planning time counts the sampler's time as it was measured
-where it sampled.
+code, the scanner, the random generator's state, the tool's version and its sources. The file's
+name is a hash of them, so a change to any samples again, and the sections read back are the
+ones the sampler gave (the same doubles: the plans are the same byte for byte). A file that
+cannot be read back whole is sampled again. The rows' planning time counts the sampler's time
+as it was measured where it sampled.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import io
 import json
@@ -37,13 +38,23 @@ from .combos import code_hash
 FOLDER = ".sections"
 
 
+@functools.cache
+def _twin_source() -> str:
+    """sha256 over the twin package's sources: a part's sections are cut by its code (the
+    version string does not change with it), so a DIR kept across an upgrade samples again."""
+    h = hashlib.sha256()
+    for path in sorted(Path(__file__).resolve().parents[1].rglob("*.py")):
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
 def sampling_key(sampler: Any, surface: Any, scanner: Any, rng: np.random.Generator) -> str:
     """sha256 over every input that decides a sampler's sections (module doc)."""
     data = {"sampler": sampler.name, "params": sampler.params(),
             "code": code_hash(type(sampler)), "surface": surface.sha256,
             "faces": getattr(surface, "faces", None),
             "scanner": None if scanner is None else scanner.to_dict(),
-            "rng": rng.bit_generator.state, "version": __version__}
+            "rng": rng.bit_generator.state, "version": __version__, "twin": _twin_source()}
     text = json.dumps(data, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
@@ -60,7 +71,8 @@ def _pack(sections: tuple[Section, ...], seconds: float, state: dict[str, Any]) 
 
 
 def _unpack(path: Path) -> tuple[tuple[Section, ...], float, dict[str, Any]] | None:
-    """The sections, sampling time and generator state kept in `path`; None if unreadable."""
+    """The sections, sampling time and generator state kept in `path`; None (and the file
+    removed) if it cannot be read back whole."""
     try:
         with np.load(path, allow_pickle=False) as data:
             cuts = np.cumsum(data["counts"])[:-1]
@@ -70,7 +82,8 @@ def _unpack(path: Path) -> tuple[tuple[Section, ...], float, dict[str, Any]] | N
                                        np.split(data["points"], cuts),
                                        np.split(data["point_normals"], cuts), strict=True))
             return sections, float(data["seconds"]), json.loads(str(data["state"]))
-    except (OSError, ValueError, KeyError, TypeError):
+    except Exception:  # a truncated zip, an empty file, sections off their planes: sampled
+        path.unlink(missing_ok=True)  # again and kept anew, not failed on every rerun
         return None
 
 
