@@ -111,3 +111,30 @@ def test_general_faces_plan(general_files, kind):
                        params={"sampler": {"sections": "5", "points": "15"}})
     for section in result.plan.sections:
         assert np.abs(section.points[:, 0] - section.origin[0]).max() < 1e-12
+
+
+
+def test_faces_of_one_patch_trimmed_differently_are_different_parts(tmp_path):
+    """The default solid drilled in two places: one top patch, trimmed differently. A plan of
+    one must not pass for the other (plan.json's part sha256), nor the matrix share one's
+    sections with the other; before, their hashes were equal (only the patch was hashed)."""
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder
+    from OCP.gp import gp_Ax2, gp_Dir, gp_Pnt
+
+    from twin.parts.builtin import load_builtin
+    from twin.parts.cad import write_cad
+    from twin_parts.export_step import occ, part_shape
+
+    occ()
+    solid = part_shape(load_builtin("freeform-500x250"))
+    parts = []
+    for x in (0.05, -0.12):
+        drill = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(x, 0.02, -0.1), gp_Dir(0, 0, 1)), 0.03,
+                                         0.3).Shape()
+        path = write_cad(BRepAlgoAPI_Cut(solid, drill).Shape(), tmp_path / f"drilled{x}.step")
+        parts.append(CadSurface.from_file(path))
+    a, b = (p.model.faces[p.chosen[0]].patch for p in parts)
+    assert np.array_equal(a._hpoles, b._hpoles)
+    assert all(np.array_equal(u, v) for u, v in zip(a.knots, b.knots, strict=True))
+    assert parts[0].sha256 != parts[1].sha256

@@ -1475,7 +1475,9 @@ class CadSurface(Surface):
 
     @cached_property
     def sha256(self) -> str:
-        """Hash of the chosen faces' NURBS data and orientation."""
+        """Hash of the chosen faces' NURBS data, orientation and boundaries: two faces of one
+        patch trimmed differently (a hole drilled elsewhere) are different parts, and a plan of
+        one must not pass for the other's."""
         import hashlib
 
         h = hashlib.sha256()
@@ -1483,6 +1485,10 @@ class CadSurface(Surface):
             h.update(np.array([f.index, f.sign, *f.patch.degree], dtype="<f8").tobytes())
             for a in (f.patch._hpoles, *f.patch.knots):
                 h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+            for curve in f._edge_curves():
+                uv = [curve.Value(t).Coord() for t in
+                      np.linspace(curve.FirstParameter(), curve.LastParameter(), 9)]
+                h.update(np.asarray(uv, dtype="<f8").tobytes())
         return h.hexdigest()
 
 
