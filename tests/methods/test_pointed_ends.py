@@ -28,11 +28,11 @@ def _box(size, deg):
 
 
 MESHES = {
-    "disc": lambda: trimesh.creation.cylinder(radius=120, height=30, sections=64),
+    "disc": lambda: trimesh.creation.cylinder(radius=120, height=30, sections=32),
     "diamond": lambda: _box((200, 200, 20), 45),
     "sheet30": lambda: _box((300, 150, 2), 30),
     # its end sections are in pieces (the cut next to the faceted rim of its upper faces)
-    "sphere": lambda: trimesh.creation.icosphere(subdivisions=3, radius=100),
+    "sphere": lambda: trimesh.creation.icosphere(subdivisions=2, radius=100),
 }
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
