@@ -267,3 +267,12 @@ def test_a_plan_of_chosen_faces_is_simulated_on_those_faces(cad_files):
     again = plan_surface(plan)  # "up" would be both faces: another hash, refused
     assert again.chosen == (int(one),) and again.sha256 == plan.part.sha256
     assert up.faces == ",".join(map(str, up.chosen))
+
+
+def test_a_lone_piece_shorter_than_the_join_tolerance_is_no_loop():
+    """A plane grazing a face's end cuts a piece whose ends lie within _JOIN_TOL of each other:
+    that is a piece, not a closed loop (a whole solid)."""
+    from twin.parts.cad import _JOIN_TOL, _chain
+
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.3 * _JOIN_TOL, 0.0]])
+    assert len(_chain([("piece", pts)], 1, "x = 0")) == 1

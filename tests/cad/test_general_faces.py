@@ -138,3 +138,20 @@ def test_faces_of_one_patch_trimmed_differently_are_different_parts(tmp_path):
     assert np.array_equal(a._hpoles, b._hpoles)
     assert all(np.array_equal(u, v) for u, v in zip(a.knots, b.knots, strict=True))
     assert parts[0].sha256 != parts[1].sha256
+
+
+# At the circle's seam (x 0.08) the hole's second edge curve on the face ends 7e-8 m short of
+# it (the face's own pcurve; OpenCascade's section follows the 3-D circle), which 2 um from the
+# extreme moves a chord end 4 um along y.
+@pytest.mark.parametrize(("x", "tol"), [(0.02 + 2e-6, 1e-6), (0.08 - 2e-6, 1e-5)])
+def test_a_plane_grazing_a_hole_leaves_it_out(general_files, x, tol):
+    """A plane 2 um inside the hole's x-extreme (x 0.02, and 0.08 at the circle's seam): the
+    trim edge's samples do not cross it there, and the sampled polygon lies inside the true hole
+    by more than 2 um; the section still leaves out the 0.7 mm chord across the hole."""
+    part = CadSurface.from_file(general_files["drilled"])
+    face = part.model.faces[part.chosen[0]].face
+    curve = part.section(x)
+    assert len(curve.pieces) == 2
+    assert curve.length == pytest.approx(_occ_section_length(face, x), abs=tol)
+    pts = curve.points(np.linspace(0.0, 1.0, 4001))
+    assert np.hypot(pts[:, 0] - 0.05, pts[:, 1] - 0.02).min() > 0.03 - 1e-7

@@ -1064,7 +1064,7 @@ def _contours(g: np.ndarray) -> list[tuple[list[tuple[int, int, int]], np.ndarra
 class _Trim:
     """A trimmed B-spline face's boundary: every edge's curve on the face (pcurve, in the
     patch's own parameters, which a B-spline face keeps), sampled at `t` to `uv`, and the
-    patch's points there; the segments between samples classify points (even-odd rule).
+    patch's points there (the exact trim, OpenCascade's classifier, decides what is on the face).
     surface: the face's own Geom surface, the patch's parametrisation (one OpenCascade call a
     point where the patch's numpy evaluation of a single point costs twenty times as much)."""
 
@@ -1074,41 +1074,51 @@ class _Trim:
     uv: tuple[np.ndarray, ...]
     xyz: tuple[np.ndarray, ...]
 
-    @cached_property
-    def segments(self) -> np.ndarray:
-        return np.concatenate([np.stack([uv[:-1], uv[1:]], axis=1) for uv in self.uv])
-
-    def inside(self, uv: np.ndarray) -> np.ndarray:
-        """uv : (n, 2) -> (n,) bool, inside the boundary's loops (even-odd)."""
-        a, b = self.segments[:, 0], self.segments[:, 1]
-        q = np.asarray(uv, dtype=float)[:, None]
-        spans = (a[None, :, 1] > q[..., 1]) != (b[None, :, 1] > q[..., 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            at = a[None, :, 0] + (q[..., 1] - a[None, :, 1]) * (b[None, :, 0] - a[None, :, 0]) \
-                / (b[None, :, 1] - a[None, :, 1])
-        return (np.count_nonzero(spans & (at > q[..., 0]), axis=1) % 2) == 1
-
     def crossings(self, axis: int, value: float, seed_at: float) -> list[np.ndarray]:
         """The (u, v) where the boundary crosses the plane axis = value: a sign change between
         samples across the plane at seed_at (the contour's), refined on the edge's own curve
         (brentq) to the patch point on the plane at value; where that plane is the boundary's
-        own (an edge lying in it), the bracket's end nearer to it."""
-        from scipy.optimize import brentq
+        own (an edge lying in it), the bracket's end nearer to it. Near an edge's extreme along
+        axis the curve can cross the plane between two samples on one side of it: a segment
+        whose ends lie within the samples' sagitta of the plane has its extreme solved on the
+        curve, and where that passes the plane, both roots are added."""
+        from scipy.optimize import brentq, minimize_scalar
 
         found = []
         for curve, t, xyz in zip(self.curves, self.t, self.xyz, strict=True):
-            g = xyz[:, axis] - seed_at
-            for k in np.flatnonzero((g[:-1] >= 0) != (g[1:] >= 0)):
-                def f(s: float, curve=curve) -> float:
-                    return self.surface.Value(*curve.Value(s).Coord()).Coord()[axis] - value
+            def f(s: float, curve=curve) -> float:
+                return self.surface.Value(*curve.Value(s).Coord()).Coord()[axis] - value
 
-                a, b = float(t[k]), float(t[k + 1])
-                fa, fb = f(a), f(b)
+            def root(a: float, b: float, fa: float, fb: float, curve=curve) -> None:
                 if (fa < 0) != (fb < 0) and fa != 0 and fb != 0:
                     s = brentq(f, a, b, xtol=1e-15, rtol=4 * np.finfo(float).eps)
                 else:
                     s = a if abs(fa) <= abs(fb) else b
                 found.append(np.array(curve.Value(s).Coord()))
+
+            g = xyz[:, axis] - seed_at
+            side = g >= 0
+            for k in np.flatnonzero(side[:-1] != side[1:]):
+                a, b = float(t[k]), float(t[k + 1])
+                root(a, b, f(a), f(b))
+            # The curve leaves a chord between samples by at most about the second difference
+            # of its samples (a quarter of it, for a parabola); twice that is the margin.
+            bend = np.abs(np.diff(g, 2)) if len(g) > 2 else np.zeros(1)
+            bend = 2.0 * np.maximum(np.concatenate([bend[:1], bend]),
+                                    np.concatenate([bend, bend[-1:]]))
+            near = np.minimum(np.abs(g[:-1] - (value - seed_at)), np.abs(g[1:] - (value - seed_at)))
+            for k in np.flatnonzero((side[:-1] == side[1:]) & (near <= bend)):
+                a, b = float(t[k]), float(t[k + 1])
+                fa, fb = f(a), f(b)
+                if (fa < 0) != (fb < 0):
+                    continue
+                sign = 1.0 if fa > 0 else -1.0
+                best = minimize_scalar(lambda s, sign=sign: sign * f(s), bounds=(a, b),
+                                       method="bounded", options={"xatol": 1e-14})
+                m, fm = float(best.x), f(float(best.x))
+                if (fm < 0) != (fa < 0) and fm != 0 and a < m < b:
+                    root(a, m, fa, fm)
+                    root(m, b, fm, fb)
         return found
 
 
@@ -1170,14 +1180,29 @@ def _contour_pieces(face: CadFace, axis: int, value: float,
         for (pa, ea), (pb, eb) in itertools.pairwise(cuts):
             if pb - pa < 1e-9:
                 continue
-            mid = _point_on(uv, 0.5 * (pa + pb))
-            if trim is not None and not trim.inside(mid[None])[0]:
+            if trim is not None and not _on_face(face, np.array(
+                    [_point_on(uv, pa + s * (pb - pa)) for s in (0.25, 0.5, 0.75)])):
                 continue
             inner = uv[math.floor(pa) + 1: math.ceil(pb)]
             ea = _point_on(uv, pa) if ea is None else ea
             eb = _point_on(uv, pb) if eb is None else eb
             out.append(_solved_piece(face, axis, value, np.vstack([ea, inner, eb])))
     return out
+
+
+def _on_face(face: CadFace, uv: np.ndarray) -> bool:
+    """Whether the points uv (3, 2) of a stretch lie on the trimmed face, by OpenCascade's own
+    classifier on the exact trim (a polygon of the edges' samples lies inside a hole by its
+    sagitta, which a plane grazing the hole can fall in), the majority of the three: the
+    classifier's ray misjudges a point level with a vertex (a circle's seam, at its extreme).
+    Points on the boundary count in."""
+    from OCP.BRepClass import BRepClass_FaceClassifier
+    from OCP.gp import gp_Pnt2d
+    from OCP.TopAbs import TopAbs_State
+
+    states = [BRepClass_FaceClassifier(face.face, gp_Pnt2d(*map(float, q)), 1e-9).State()
+              for q in uv]
+    return sum(state != TopAbs_State.TopAbs_OUT for state in states) >= 2
 
 
 def _position_on(poly: np.ndarray, q: np.ndarray, scale: np.ndarray) -> tuple[float, float]:
@@ -1355,7 +1380,10 @@ def _chain(pieces: list[tuple[_Piece, np.ndarray]], order: int,
             nxt = left.pop(i)
             run.append(_orient(nxt, bool(np.linalg.norm(nxt[1][-1] - tail)
                                          < np.linalg.norm(nxt[1][0] - tail))))
-        if np.linalg.norm(run[0][1][0] - run[-1][1][-1]) < _JOIN_TOL:
+        # A lone piece a join tolerance long (a plane grazing a face's end) starts and ends
+        # that close without closing a loop.
+        if np.linalg.norm(run[0][1][0] - run[-1][1][-1]) < _JOIN_TOL and (
+                len(run) > 1 or _length(run[0]) > 2.0 * _JOIN_TOL):
             raise InputError(f"{what} cuts the chosen faces in a closed loop (a whole solid?); "
                              "choose the scanned faces with --faces", stage="part")
         runs.append(run)
