@@ -3,6 +3,7 @@ holds, not what its heap kept."""
 
 from __future__ import annotations
 
+import platform
 import subprocess
 import sys
 
@@ -31,7 +32,7 @@ print(held - rss() > 48 * 2**20 and pin.all())
 """
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's malloc")
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="glibc's malloc")
 @pytest.mark.parametrize(("setup", "returned"), [("assert return_large_frees()", True),
                                                 ("", False)], ids=["set", "glibc alone"])
 def test_freed_large_arrays_leave_the_process(setup, returned):
