@@ -49,7 +49,9 @@ where the path starts along the laser frame's -Z (the fan bisector, away from th
 first stroke's configuration, and a joint move from there to the path's start; at the end, a
 joint move to the retract point, `approach` back from where the path ends, and one home. Where
 such a point is out of reach (the arm stretched at the path's end) a shorter share of `approach`
-is taken (RETREATS, down to none: the move from home goes straight to the path). These
+is taken (RETREATS, down to none: the move from home goes straight to the path). The first
+stroke's IK branch is chosen with the move from home counted, as every later stroke's is with
+the move from the stroke before. These
 pieces are transits (laser off) of their own segment numbers, APPROACH and RETRACT
 (`len(plan.path)` and one more), timed apart from the cycle (`approach_time_s`,
 `retract_time_s`); their targets are in `Trajectory.targets`, which the exporters write.
@@ -918,7 +920,9 @@ def plan_motion(plan: Plan, robot: RobotModel, base_T_part: np.ndarray,
     strokes: dict[int, _Piece] = {}
     tilts: dict[int, float] = {}
     fixes: dict[int, float] = {}
-    q_prev: np.ndarray | None = None
+    # The first stroke's branch is weighed from home, where the program starts: mirrored
+    # branches that tie along the stroke alone (to 1e-16) differ by seconds of transit from it.
+    q_prev: np.ndarray | None = np.asarray(robot.home, dtype=float) if settings.home else None
     for k, seg in enumerate(plan.path):
         if seg.kind != SCAN:
             continue
