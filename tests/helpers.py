@@ -24,6 +24,17 @@ def turntable_cell(pose: str, travel_deg: tuple[float, float] = (-180, 180), *,
             + extra)
 
 
+def track_axis(travel_mm: tuple[float, float], *, name: str | None = None,
+               jerk_mm_s3: float | None = None) -> str:
+    """A cell file's [[axis]] table: a linear track carrying the robot along the cell's +Y,
+    travelling `travel_mm` at 1000 mm/s and 2000 mm/s^2 (the jerk the file's default unless
+    given)."""
+    return ("\n[[axis]]\n" + (f'name = "{name}"\n' if name else "")
+            + f'type = "linear"\npose = "0,0,0,0,0,90"\ntravel_mm = [{travel_mm[0]}, '
+            f"{travel_mm[1]}]\nspeed_mm_s = 1000\nacceleration_mm_s2 = 2000\n"
+            + (f"jerk_mm_s3 = {jerk_mm_s3}\n" if jerk_mm_s3 is not None else ""))
+
+
 def run_twin(*args: str, env: dict[str, str] | None = None,
              cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
     """Run the real command line in a subprocess, as a user would."""

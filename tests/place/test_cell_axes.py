@@ -10,16 +10,9 @@ import pytest
 from twin.errors import InputError
 from twin.robot.cell_file import read_cell
 
-TRACK = """[robot]
-name = "irb1200-5-90"
+from helpers import track_axis
 
-[[axis]]
-type = "linear"
-pose = "0,0,0,0,0,90"
-travel_mm = [-1500, 1500]
-speed_mm_s = 1000
-acceleration_mm_s2 = 2000
-"""
+TRACK = '[robot]\nname = "irb1200-5-90"\n' + track_axis((-1500, 1500))
 
 
 def write(tmp_path, text: str):

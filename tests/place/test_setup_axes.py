@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from helpers import turntable_cell, twin_main
+from helpers import track_axis, turntable_cell, twin_main
 
 # The default part on a turntable 600 mm out turning -90..180 deg, a 1100 mm bar fixed to the
 # seat beside it: the search's first angle (70 deg) serves the plan and flies cleanly, but
@@ -20,16 +20,7 @@ pose = "0,220,75,0,0,0"
 """)
 
 # The robot on a 1 m track along the cell's +Y, the part on a turntable 600 mm out.
-TRACK = """
-[[axis]]
-name = "track"
-type = "linear"
-pose = "0,0,0,0,0,90"
-travel_mm = [-500, 500]
-speed_mm_s = 1000
-acceleration_mm_s2 = 2000
-jerk_mm_s3 = 200000
-"""
+TRACK = track_axis((-500, 500), name="track", jerk_mm_s3=200000)
 
 
 def test_the_set_up_search_avoids_an_angle_whose_turn_collides(tmp_path, default_plan_dir):
