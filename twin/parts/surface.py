@@ -113,10 +113,11 @@ def with_room(surface: Surface, min_length: float, need: str, hint: str) -> Surf
     section has it.
     """
     lo, hi = surface.sweep_range()
-    if min(section_length(surface, x) for x in (lo, hi)) >= min_length:
+    ends = [section_length(surface, x) for x in (lo, hi)]
+    if min(ends) >= min_length:
         return surface
-    xs = np.linspace(lo, hi, ROOM_GRID)
-    lengths = np.array([section_length(surface, x) for x in xs])
+    xs = np.linspace(lo, hi, ROOM_GRID)  # its ends are lo and hi, cut already
+    lengths = np.array([ends[0], *(section_length(surface, x) for x in xs[1:-1]), ends[1]])
     ok = np.flatnonzero(lengths >= min_length)
     if not len(ok):
         raise InputError(f"{surface.name}: no section is long enough for {need}: the longest "
@@ -174,6 +175,9 @@ class SweptBetween(Surface):
 
     def to_mesh(self):  # -> trimesh.Trimesh
         return self.inner.to_mesh()
+
+    def mesh_arrays(self):  # -> anything with `vertices` and `faces`
+        return self.inner.mesh_arrays()
 
     @property
     def sha256(self) -> str:

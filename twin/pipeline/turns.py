@@ -51,7 +51,7 @@ def check_turns(surface: Surface, cell: Cell, cell_deg: float, angles_deg: Seque
     q = np.asarray(cell.robot.home if home is None else home, dtype=float)
     track = float(q[6]) if len(q) > 6 else None
     out = []
-    with World(cell, surface.to_mesh()) as world:
+    with World(cell, surface.mesh_arrays()) as world:
         for k, (a, b) in enumerate(turn_ends(turntable, angles_deg)):
             check = world.check_turn(q[:6], base_T_axis, math.radians(a - cell_deg),
                                      math.radians(b - cell_deg), margin, carried, track)

@@ -135,7 +135,6 @@ class TurnCheck:
 
     radius : the carried bodies' farthest distance from the axis, m.
     step : the finest angle between two asked angles, rad (TURN_STEP at `radius`).
-    angles : how many angles the turn was divided into.
     contacts : (body_a, body_b, first angle, least clearance m, its angle) of each pair
         closer than the margin: the first angle it is, and where it comes closest (rad), in
         the order of the turn.
@@ -143,7 +142,6 @@ class TurnCheck:
 
     radius: float
     step: float
-    angles: int
     contacts: tuple[tuple[str, str, float, float, float], ...]
 
 
@@ -272,6 +270,7 @@ class World:
         self._part_arrays = None if part_mesh is None else (
             np.asarray(part_mesh.vertices, dtype=float), np.asarray(part_mesh.faces, dtype=int))
         self.client = -1
+        self._radii: dict[tuple[bytes, tuple[int, ...]], float] = {}
 
     # --- life cycle ------------------------------------------------------------------------
 
@@ -610,10 +609,7 @@ class World:
         else:
             pos, orn = pb.getLinkState(self.robot_id, index, computeForwardKinematics=True,
                                        physicsClientId=cid)[4:6]
-        T = np.eye(4)
-        T[:3, :3] = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        T[:3, 3] = pos
-        return T
+        return _matrix((pos, orn))
 
     # --- clearance -------------------------------------------------------------------------
 
@@ -729,7 +725,11 @@ class World:
                              strict=True))
         moving = [self.table_id, *(obstacles[name] for name in carried)]
         still = [body for name, body in obstacles.items() if name not in carried]
-        radius = max(self._carried_radius(axis, moving), TURN_STEP)
+        # The carried bodies are back where they were after every turn: one radius per axis.
+        key = (axis.tobytes(), tuple(moving))
+        if key not in self._radii:
+            self._radii[key] = self._carried_radius(axis, moving)
+        radius = max(self._radii[key], TURN_STEP)
         step = TURN_STEP / radius
         n = max(1, math.ceil(abs(end - start) / step))
         angles = np.linspace(start, end, n + 1)
@@ -746,12 +746,13 @@ class World:
         # and its hundreds of clearance helpers turned on: the same distances.
         loaded = {body: _matrix(pb.getBasePositionAndOrientation(body, physicsClientId=cid))
                   for body in (robot, *still)}
+        unturn = np.linalg.inv(axis)
         due = np.zeros(len(pairs), dtype=int)
         first: dict[tuple[str, str], tuple[float, float, float]] = {}
         try:
             i = 0
             while i <= n:
-                self._turn_to(axis, float(angles[i]), loaded)
+                self._turn_to(axis, unturn, float(angles[i]), loaded)
                 for k in np.flatnonzero(due <= i).tolist():
                     body, link, other, other_link = pairs[k]
                     d = min((c[8] for c in pb.getClosestPoints(
@@ -769,13 +770,13 @@ class World:
                         due[k] = i + max(1, int((d - margin) / TURN_STEP))
                 i = int(due.min())
         finally:
-            self._turn_to(axis, 0.0, loaded)
+            self._turn_to(axis, unturn, 0.0, loaded)
             if track is not None:
                 self.set_track(0.0)
-        along = sorted(first.items(), key=lambda e: abs(e[1][0] - start))
-        return TurnCheck(radius, step, n + 1,
+        # `first` took each pair as the turn first brought it under the margin: in turn order.
+        return TurnCheck(radius, step,
                          tuple((a, b, float(at), d, worst_at)
-                               for (a, b), (at, d, worst_at) in along))
+                               for (a, b), (at, d, worst_at) in first.items()))
 
     def _body_name(self, body: int, link: int) -> str:
         return self.link_names[link] if body == self.robot_id else self.bodies[body]
@@ -794,13 +795,15 @@ class World:
         along = local @ axis[:3, 2]
         return float(np.sqrt(np.max(np.sum(local**2, axis=1) - along**2)))
 
-    def _turn_to(self, axis: np.ndarray, angle: float, loaded: dict[int, np.ndarray]) -> None:
+    def _turn_to(self, axis: np.ndarray, unturn: np.ndarray, angle: float,
+                 loaded: dict[int, np.ndarray]) -> None:
         """Stand the `loaded` bodies (the robot, the obstacles that stand still) turned by
-        -`angle` about the axis from where they were: the carried bodies turned by `angle`."""
+        -`angle` about the axis from where they were: the carried bodies turned by `angle`.
+        unturn : the inverse of `axis`, once per turn."""
         c, s = math.cos(angle), math.sin(angle)
         back = np.eye(4)
         back[:2, :2] = [[c, s], [-s, c]]
-        motion = axis @ back @ np.linalg.inv(axis)
+        motion = axis @ back @ unturn
         for body, T in loaded.items():
             pos, orn = _pose(motion @ T)
             pb.resetBasePositionAndOrientation(body, pos, orn, physicsClientId=self.client)
