@@ -35,6 +35,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ..errors import InputError, PlanningError
 from .mesh import MeshSurface
+from .surface import inset_to_length
 
 SIDE_CONE_DEG = 45.0
 SECTORS = 4
@@ -227,13 +228,4 @@ class SideSurface(MeshSurface):
         to a micrometre; the end itself when its section is long enough)."""
         if self._length(end) >= want:
             return end
-        inside = 0.5 * (end + other)
-        for _ in range(40):
-            if abs(inside - end) < 1e-6:
-                break
-            middle = 0.5 * (end + inside)
-            if self._length(middle) >= want:
-                inside = middle
-            else:
-                end = middle
-        return float(inside)
+        return inset_to_length(self._length, end, 0.5 * (end + other), want, 1e-6)

@@ -9,6 +9,7 @@ workpiece are) or place it with a rotation.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from functools import cached_property
 
 import numpy as np
@@ -101,6 +102,20 @@ def section_length(surface: Surface, x: float) -> float:
         return 0.0
 
 
+def inset_to_length(length: Callable[[float], float], bad: float, good: float, want: float,
+                    tol: float) -> float:
+    """Bisect between `bad` (a plane whose section is shorter than `want`) and `good` (one at
+    least that long) to within `tol`: the plane nearest `bad` found long enough, m. `length`
+    gives the section length at a plane."""
+    while abs(good - bad) > tol:
+        middle = 0.5 * (bad + good)
+        if length(middle) >= want:
+            good = middle
+        else:
+            bad = middle
+    return float(good)
+
+
 def with_room(surface: Surface, min_length: float, need: str, hint: str) -> Surface:
     """`surface`, or the same surface whose sweep range ends where its sections are at least
     `min_length` long (docs/methods.md, "Where the sections stand").
@@ -125,13 +140,8 @@ def with_room(surface: Surface, min_length: float, need: str, hint: str) -> Surf
                          stage="part")
 
     def bisect(bad: float, good: float) -> float:
-        while abs(good - bad) > ROOM_TOL * (hi - lo):
-            mid = 0.5 * (bad + good)
-            if section_length(surface, mid) >= min_length:
-                good = mid
-            else:
-                bad = mid
-        return good
+        return inset_to_length(lambda x: section_length(surface, x), bad, good, min_length,
+                               ROOM_TOL * (hi - lo))
 
     start = xs[0] if ok[0] == 0 else bisect(xs[ok[0] - 1], xs[ok[0]])
     end = xs[-1] if ok[-1] == len(xs) - 1 else bisect(xs[ok[-1] + 1], xs[ok[-1]])
